@@ -1,0 +1,1 @@
+"""The `radiosity` command line: turns commands into library calls, holds no physics."""

@@ -1,0 +1,109 @@
+"""Element-to-patch form factors behind one interface.
+
+Backends: ``hemicube`` (moderngl item buffers; EGL then OSMesa), ``raycast`` (Embree,
+cosine-weighted rays from stratified points on each element), and ``analytic`` closed forms for
+tests. ``auto`` picks by the measured rule in `choose_backend`.
+
+`compute_form_factors` returns a `FormFactors`: a CSR matrix F (elements x patches), the fraction
+of each element's hemisphere that saw back faces, and which elements are hidden (inside furniture
+standing on them, behind a panel touching them).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import tolerances
+from ..errors import BackendUnavailable
+
+
+@dataclass
+class FormFactors:
+    """Element-to-patch form factors.
+
+    matrix : scipy.sparse.csr_matrix (ne, np) float32, F[e, p] (dimensionless)
+    back_fraction : (ne,) float64, fraction of the hemisphere seeing the back of a patch
+    hidden : (ne,) bool, elements whose hemisphere is mostly back faces (enclosed)
+    backend : "hemicube" | "raycast"; renderer : GL renderer or ray engine description
+    stats : counters and timings (seconds) of the computation
+    """
+
+    matrix: object
+    back_fraction: np.ndarray
+    hidden: np.ndarray
+    backend: str
+    renderer: str
+    stats: dict = field(default_factory=dict)
+
+
+def default_workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 8))
+
+
+def choose_backend(renderer: str | None) -> str:
+    """``auto``: the hemicube on a real GPU; ray casting on a software rasterizer (llvmpipe,
+    softpipe, swrast), where Embree reached the same error in less time (README, benchmarks/
+    backends.py); raycast when no GL context could be made at all."""
+    if renderer is None:
+        return "raycast"
+    software = ("llvmpipe", "softpipe", "swrast", "software")
+    return "raycast" if any(s in renderer.lower() for s in software) else "hemicube"
+
+
+def probe_renderer() -> tuple[str | None, str | None]:
+    """(GL renderer string, context kind) of the first context in the chain, or (None, None)."""
+    from .glcontext import create_context, renderer_name
+
+    try:
+        ctx, kind = create_context()
+    except BackendUnavailable:
+        return None, None
+    try:
+        return renderer_name(ctx), kind
+    finally:
+        ctx.release()
+
+
+def compute_form_factors(mesh, settings, *, backend: str | None = None, workers: int | None = None,
+                         progress: bool = False, gl: str | None = None) -> FormFactors:
+    """Form factors of every element of ``mesh`` to every patch.
+
+    backend : "auto" | "hemicube" | "raycast" (default: settings.backend)
+    workers : processes (default: the cores); gl : force a GL context kind ("egl", "osmesa")
+    """
+    from scipy.sparse import csr_matrix
+
+    backend = backend or settings.backend
+    start = time.perf_counter()
+    renderer = None
+    if backend in ("auto", "hemicube"):
+        renderer, kind = probe_renderer() if gl is None else (None, gl)
+        if backend == "auto":
+            backend = choose_backend(renderer)
+        elif renderer is None and gl is None:
+            raise BackendUnavailable("the hemicube backend needs an OpenGL context and none could be made")
+    workers = workers or default_workers()
+    if backend == "hemicube":
+        from .parallel import hemicube_rows
+
+        indptr, indices, values, back, stats = hemicube_rows(mesh, settings.hemicube, workers=workers,
+                                                             progress=progress, gl=gl)
+        renderer = stats.pop("renderer")
+    elif backend == "raycast":
+        from .raycast import raycast_rows
+
+        indptr, indices, values, back, stats = raycast_rows(mesh, settings.rays, workers=workers,
+                                                            progress=progress)
+        renderer = stats.pop("renderer")
+    else:
+        raise ValueError(f"unknown form-factor backend {backend!r}")
+    matrix = csr_matrix((values, indices, indptr), shape=(mesh.n_elements, mesh.n_patches))
+    hidden = back > tolerances.HIDDEN_BACKFACE_FRACTION
+    stats["seconds"] = time.perf_counter() - start
+    stats["workers"] = workers
+    return FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=backend,
+                       renderer=renderer, stats=stats)

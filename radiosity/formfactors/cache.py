@@ -1,0 +1,62 @@
+"""On-disk cache of form factors (npz, no pickle), keyed by geometry + meshing + backend settings.
+
+Materials and luminaires are not part of the key, so changing a reflectance or an emittance
+re-solves from the cached matrix. The cache folder is ``$RADIOSITY_CACHE`` or
+``~/.cache/radiosity``; each entry is one ``<sha256>.npz``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..solution import atomic_write
+from . import FormFactors
+
+CACHE_VERSION = 1
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("RADIOSITY_CACHE") or Path.home() / ".cache" / "radiosity")
+
+
+def cache_key(mesh, backend: str, settings) -> str:
+    """sha256 over the mesh arrays, the backend and the settings that change form factors."""
+    h = hashlib.sha256()
+    h.update(json.dumps({"version": CACHE_VERSION, "backend": backend,
+                         **settings.formfactor_key()}, sort_keys=True).encode())
+    for arr in (mesh.vertices, mesh.elem_corners, mesh.patch_corners, mesh.elem_patch):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def load(key: str, folder: Path | None = None) -> FormFactors | None:
+    from scipy.sparse import csr_matrix
+
+    path = (folder or cache_dir()) / f"{key}.npz"
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            matrix = csr_matrix((d["data"], d["indices"], d["indptr"]), shape=tuple(d["shape"]))
+            back = d["back_fraction"]
+            hidden = d["hidden"]
+            meta = json.loads(str(d["meta"]))
+    except (OSError, ValueError, KeyError):
+        return None  # a broken entry is recomputed, not trusted
+    return FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=meta["backend"],
+                       renderer=meta["renderer"], stats={**meta["stats"], "cached": True})
+
+
+def store(key: str, ff: FormFactors, folder: Path | None = None) -> Path:
+    path = (folder or cache_dir()) / f"{key}.npz"
+    meta = json.dumps({"backend": ff.backend, "renderer": ff.renderer, "stats": ff.stats})
+    m = ff.matrix
+    atomic_write(path, lambda f: np.savez(f, data=m.data, indices=m.indices, indptr=m.indptr,
+                                          shape=np.array(m.shape), back_fraction=ff.back_fraction,
+                                          hidden=ff.hidden, meta=np.array(meta)), binary=True)
+    return path

@@ -1,0 +1,367 @@
+"""Hemicube form factors: item-buffer rasterization with moderngl (Cohen and Greenberg, 1985).
+
+For each receiving element we place a hemicube on its centroid (lifted off the surface by
+tolerances.SURFACE_OFFSET) and render the patches into its five faces, writing patch id + 1 into
+an unsigned-integer target (0 = nothing, top bit = the back side of a patch was seen). Each pixel
+carries a precomputed delta form factor; a row of F is the sum of the deltas per patch id.
+
+What makes it fast on a software rasterizer (measured in benchmarks/hemicube_speed.py):
+- per face, triangles that lie wholly outside the face's frustum (behind the receiver, or beside
+  the face) are culled on the CPU by a numba kernel, so each triangle is submitted to about one
+  face instead of five; llvmpipe's triangle setup, not its fill, is the bottleneck;
+- many hemicubes share one atlas framebuffer and one readback;
+- the rows are split across processes, each with its own GL context (llvmpipe's setup runs on one
+  thread per context).
+
+Tile layout of one hemicube (3R x R pixels, R = resolution across the top face)::
+
+    +---------+---------+---------+
+    |         |  -t     |  -b     |   side faces: R wide, R/2 high, upper half only
+    |   top   +---------+---------+
+    |         |  +t     |  +b     |
+    +---------+---------+---------+
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - numba is a hard dependency, this keeps import light
+    def njit(*a, **k):
+        return (lambda f: f) if not a or not callable(a[0]) else a[0]
+
+from .. import tolerances
+
+BACK_BIT = np.uint32(1 << 31)
+ID_MASK = np.uint32((1 << 31) - 1)
+
+_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform mat4 view;
+in vec3 in_pos;
+in uint in_id;
+flat out uint v_id;
+out float v_depth;
+void main() {
+    vec4 p = vec4(in_pos, 1.0);
+    gl_Position = mvp * p;
+    v_depth = -(view * p).z;
+    v_id = in_id;
+}
+"""
+
+_FRAGMENT = """
+#version 330
+uniform float inv_far;
+flat in uint v_id;
+in float v_depth;
+out uint item;
+void main() {
+    // linear depth: float32 view depth is exact to ~1e-7 of the scene, where a perspective
+    // depth buffer would z-fight between a ceiling and a panel 1 cm below it
+    gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
+    item = gl_FrontFacing ? v_id + 1u : ((v_id + 1u) | 0x80000000u);
+}
+"""
+
+
+def delta_form_factors(resolution: int) -> np.ndarray:
+    """Delta form factors of a hemicube tile, (R, 3R) float64, rows bottom-up as GL reads them.
+
+    Top face pixel at (x, y) in [-1, 1]^2: dA / (pi (1 + x^2 + y^2)^2); side pixel at (x, z),
+    z in [0, 1] the height above the horizon: z dA / (pi (1 + x^2 + z^2)^2). Normalized so the
+    whole tile sums to exactly 1 (a closed room's rows then sum to 1).
+    """
+    r = resolution
+    h = r // 2
+    tile = np.zeros((r, 3 * r))
+    c = -1.0 + (2.0 * np.arange(r) + 1.0) / r
+    x, y = np.meshgrid(c, c)
+    da = (2.0 / r) ** 2
+    tile[:, :r] = da / (np.pi * (1 + x * x + y * y) ** 2)
+    z = (np.arange(h) + 0.5) / h
+    xs, zs = np.meshgrid(c, z)
+    side = zs * (2.0 / r) * (1.0 / h) / (np.pi * (1 + xs * xs + zs * zs) ** 2)
+    for col in (1, 2):
+        tile[:h, col * r:(col + 1) * r] = side
+        tile[h:, col * r:(col + 1) * r] = side
+    return tile / tile.sum()
+
+
+def _face_frames(normals: np.ndarray, tangents: np.ndarray):
+    """Camera bases (right, up, forward) for the five faces, each (k, 3, 3) [right, up, forward].
+
+    Order: top, +t, -t, +b, -b. Each basis satisfies right x up = -forward (GL looks down -z).
+    """
+    n = normals
+    t = tangents
+    b = np.cross(n, t)
+    return [
+        np.stack([b, t, n], axis=1),
+        np.stack([-b, n, t], axis=1),
+        np.stack([b, n, -t], axis=1),
+        np.stack([t, n, b], axis=1),
+        np.stack([-t, n, -b], axis=1),
+    ]
+
+
+def tangent_frames(normals: np.ndarray) -> np.ndarray:
+    """Any unit tangent per unit normal, (k, 3) (Duff et al. 2017)."""
+    n = normals
+    sign = np.where(n[:, 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (sign + n[:, 2])
+    bb = n[:, 0] * n[:, 1] * a
+    return np.stack([1 + sign * n[:, 0] ** 2 * a, sign * bb, -sign * n[:, 0]], axis=1)
+
+
+def _frustum(near: float, far: float, bottom: float) -> np.ndarray:
+    """glFrustum(l=-near, r=near, b=bottom, t=near, near, far) as a (4, 4) matrix."""
+    l, r, b, t, n, f = -near, near, bottom, near, near, far
+    return np.array([
+        [2 * n / (r - l), 0, (r + l) / (r - l), 0],
+        [0, 2 * n / (t - b), (t + b) / (t - b), 0],
+        [0, 0, -(f + n) / (f - n), -2 * f * n / (f - n)],
+        [0, 0, -1, 0],
+    ])
+
+
+@njit(cache=True)
+def _cull(tri_local_src, eye, frames, out_idx, counts):
+    """Per face, the triangles not wholly outside its frustum.
+
+    tri_local_src : (nt, 3, 3) float32 triangle vertices, metres (scene-centred)
+    eye : (3,) float64; frames : (5, 3, 3) float64 [right, up, forward] per face
+    out_idx : (5, 3 * nt) uint32, written with vertex indices 3i, 3i+1, 3i+2 of kept triangles
+    counts : (5,) int64, written with the number of indices per face
+    """
+    nt = tri_local_src.shape[0]
+    for f in range(5):
+        counts[f] = 0
+    for i in range(nt):
+        # bit k set when all three vertices are outside plane k of a face
+        out_all = np.uint32(0xFFFFFFFF)
+        # local coordinates in the receiver frame: u along t, v along b, w along n
+        for k in range(3):
+            px = tri_local_src[i, k, 0] - eye[0]
+            py = tri_local_src[i, k, 1] - eye[1]
+            pz = tri_local_src[i, k, 2] - eye[2]
+            # top frame: right=b, up=t, forward=n
+            u = px * frames[0, 1, 0] + py * frames[0, 1, 1] + pz * frames[0, 1, 2]
+            v = px * frames[0, 0, 0] + py * frames[0, 0, 1] + pz * frames[0, 0, 2]
+            w = px * frames[0, 2, 0] + py * frames[0, 2, 1] + pz * frames[0, 2, 2]
+            m = np.uint32(0)
+            if w < 0.0:
+                m |= np.uint32(1)          # below the horizon
+            if w - u < 0.0:
+                m |= np.uint32(2)
+            if w + u < 0.0:
+                m |= np.uint32(4)
+            if w - v < 0.0:
+                m |= np.uint32(8)
+            if w + v < 0.0:
+                m |= np.uint32(16)
+            if u - v < 0.0:
+                m |= np.uint32(32)
+            if u + v < 0.0:
+                m |= np.uint32(64)
+            if -u - v < 0.0:
+                m |= np.uint32(128)
+            if -u + v < 0.0:
+                m |= np.uint32(256)
+            if u - w < 0.0:
+                m |= np.uint32(512)
+            if -u - w < 0.0:
+                m |= np.uint32(1024)
+            if v - w < 0.0:
+                m |= np.uint32(2048)
+            if -v - w < 0.0:
+                m |= np.uint32(4096)
+            out_all &= m
+        # face plane sets: top: w>=|u|, w>=|v|; +t: u>=|v|, w>=0, u>=w; -t; +b; -b
+        if out_all & np.uint32(1 | 2 | 4 | 8 | 16) == 0:
+            _push(out_idx, counts, 0, i)
+        if out_all & np.uint32(1 | 32 | 64 | 512) == 0:
+            _push(out_idx, counts, 1, i)
+        if out_all & np.uint32(1 | 128 | 256 | 1024) == 0:
+            _push(out_idx, counts, 2, i)
+        if out_all & np.uint32(1 | 256 | 64 | 2048) == 0:
+            _push(out_idx, counts, 3, i)
+        if out_all & np.uint32(1 | 32 | 128 | 4096) == 0:
+            _push(out_idx, counts, 4, i)
+
+
+@njit(cache=True, inline="always")
+def _push(out_idx, counts, f, i):
+    c = counts[f]
+    out_idx[f, c] = 3 * i
+    out_idx[f, c + 1] = 3 * i + 1
+    out_idx[f, c + 2] = 3 * i + 2
+    counts[f] = c + 3
+
+
+@njit(cache=True)
+def _accumulate(atlas, weights, n_tiles, cols, res, n_patches, scratch, touched,
+                out_indices, out_values, out_counts, out_back):
+    """Sum delta form factors per patch id for each tile of an atlas readback.
+
+    atlas : (rows*R, cols*3R) uint32 item buffer; weights : (R, 3R) float64
+    scratch : (n_patches,) float64 zeros, returned zeroed; touched : (n_patches,) int64
+    out_indices/out_values : (n_tiles, n_patches) patch ids / form factors, first out_counts[t]
+    out_back : (n_tiles,) float64, the fraction of the hemisphere that saw back faces
+    """
+    for t in range(n_tiles):
+        oy = (t // cols) * res
+        ox = (t % cols) * 3 * res
+        nt = 0
+        back = 0.0
+        for y in range(res):
+            for x in range(3 * res):
+                item = atlas[oy + y, ox + x]
+                if item == 0:
+                    continue
+                w = weights[y, x]
+                if item & np.uint32(0x80000000):
+                    back += w
+                    continue
+                p = item - 1
+                if scratch[p] == 0.0:
+                    touched[nt] = p
+                    nt += 1
+                scratch[p] += w
+        ids = np.sort(touched[:nt])
+        for k in range(nt):
+            p = ids[k]
+            out_indices[t, k] = p
+            out_values[t, k] = scratch[p]
+            scratch[p] = 0.0
+        out_counts[t] = nt
+        out_back[t] = back
+
+
+class HemicubeRenderer:
+    """Renders hemicubes of one scene's patches; holds the GL objects (call `release`).
+
+    triangles : (nt, 3, 3) float64 metres; triangle_patch : (nt,) int64 patch ids
+    resolution : pixels across the top face; diagonal : scene diagonal, metres
+    """
+
+    def __init__(self, ctx, triangles, triangle_patch, n_patches, resolution, diagonal, *,
+                 batch: int | None = None):
+        self.ctx = ctx
+        self.res = int(resolution)
+        self.n_patches = int(n_patches)
+        self.center = triangles.reshape(-1, 3).mean(axis=0)
+        self.tris = (triangles - self.center).astype(np.float32)
+        self.near = tolerances.HEMICUBE_NEAR * diagonal
+        self.offset = tolerances.SURFACE_OFFSET * diagonal
+        self.far = 2.0 * diagonal + self.near
+        # an atlas of about 3 megapixels: one readback per batch of hemicubes
+        self.batch = batch or max(1, min(256, 3_000_000 // (3 * self.res * self.res)))
+        self.cols = max(1, min(self.batch, 8192 // (3 * self.res)))
+        self.rows = -(-self.batch // self.cols)
+        self.weights = delta_form_factors(self.res)
+        nt = len(self.tris)
+        data = np.zeros(nt * 3, dtype=[("pos", np.float32, 3), ("id", np.uint32)])
+        data["pos"] = self.tris.reshape(-1, 3)
+        data["id"] = np.repeat(np.asarray(triangle_patch, dtype=np.uint32), 3)
+        self.prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
+        self.vbo = ctx.buffer(data.tobytes())
+        self.ibo = ctx.buffer(reserve=max(4, 5 * 3 * nt * 4), dynamic=True)
+        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f4 1u4", "in_pos", "in_id")],
+                                    index_buffer=self.ibo, index_element_size=4)
+        size = (self.cols * 3 * self.res, self.rows * self.res)
+        self.color = ctx.renderbuffer(size, components=1, dtype="u4")
+        self.depth = ctx.depth_renderbuffer(size)
+        self.fbo = ctx.framebuffer(color_attachments=[self.color], depth_attachment=self.depth)
+        self.prog["inv_far"].value = 1.0 / self.far
+        self.proj_top = _frustum(self.near, self.far, -self.near)
+        self.proj_side = _frustum(self.near, self.far, 0.0)
+        self._idx = np.zeros((5, 3 * nt), dtype=np.uint32)
+        self._counts = np.zeros(5, dtype=np.int64)
+        self._scratch = np.zeros(self.n_patches)
+        self._touched = np.zeros(self.n_patches, dtype=np.int64)
+        self.triangles_drawn = 0
+        self.hemicubes = 0
+        self._check("setup")
+
+    def _check(self, where):
+        err = self.ctx.error
+        if err != "GL_NO_ERROR":
+            raise RuntimeError(f"OpenGL error during hemicube {where}: {err}")
+
+    def rows_for(self, centroids, normals):
+        """Form-factor rows for receivers at ``centroids`` (k, 3) m facing ``normals`` (k, 3).
+
+        Returns (indptr (k+1,) int64, indices (nnz,) int32, values (nnz,) float32,
+        back (k,) float64 fraction of the hemisphere seeing back faces).
+        """
+        k = len(centroids)
+        indptr, indices, values, back = [0], [], [], np.zeros(k)
+        tangents = tangent_frames(normals)
+        eyes = centroids + self.offset * normals - self.center
+        frames = np.stack(_face_frames(normals, tangents), axis=1)  # (k, 5, 3, 3)
+        out_i = np.zeros((self.batch, self.n_patches), dtype=np.int64)
+        out_v = np.zeros((self.batch, self.n_patches), dtype=np.float64)
+        out_c = np.zeros(self.batch, dtype=np.int64)
+        out_b = np.zeros(self.batch)
+        for start in range(0, k, self.batch):
+            stop = min(k, start + self.batch)
+            self._render_batch(eyes[start:stop], frames[start:stop])
+            raw = self.fbo.read(components=1, dtype="u4", viewport=(0, 0) + self.color.size)
+            atlas = np.frombuffer(raw, dtype=np.uint32).reshape(self.color.size[1], self.color.size[0])
+            _accumulate(atlas, self.weights, stop - start, self.cols, self.res, self.n_patches,
+                        self._scratch, self._touched, out_i, out_v, out_c, out_b)
+            for t in range(stop - start):
+                c = out_c[t]
+                indices.append(out_i[t, :c].astype(np.int32))
+                values.append(out_v[t, :c].astype(np.float32))
+                indptr.append(indptr[-1] + c)
+            back[start:stop] = out_b[:stop - start]
+        self._check("rendering")
+        return (np.asarray(indptr, dtype=np.int64),
+                np.concatenate(indices) if indices else np.zeros(0, np.int32),
+                np.concatenate(values) if values else np.zeros(0, np.float32), back)
+
+    def _render_batch(self, eyes, frames):
+        ctx, res, h = self.ctx, self.res, self.res // 2
+        self.fbo.use()
+        ctx.enable_only(ctx.DEPTH_TEST)
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        mvp_u, view_u = self.prog["mvp"], self.prog["view"]
+        # viewport of each face inside a tile: top, +t, -t, +b, -b
+        offsets = [(0, 0, res, res), (res, 0, res, h), (res, h, res, h),
+                   (2 * res, 0, res, h), (2 * res, h, res, h)]
+        for t in range(len(eyes)):
+            ox = (t % self.cols) * 3 * res
+            oy = (t // self.cols) * res
+            _cull(self.tris, eyes[t], frames[t], self._idx, self._counts)
+            total = int(self._counts.sum())
+            if total == 0:
+                continue
+            flat = np.concatenate([self._idx[f, :self._counts[f]] for f in range(5)])
+            self.ibo.write(flat)
+            first = 0
+            for f in range(5):
+                count = int(self._counts[f])
+                if count:
+                    right, up, fwd = frames[t, f]
+                    view = np.eye(4)
+                    view[0, :3], view[1, :3], view[2, :3] = right, up, -fwd
+                    view[:3, 3] = -view[:3, :3] @ eyes[t]
+                    proj = self.proj_top if f == 0 else self.proj_side
+                    # moderngl wants column-major
+                    view_u.write(view.T.astype(np.float32).tobytes())
+                    mvp_u.write((proj @ view).T.astype(np.float32).tobytes())
+                    x, y, w, hh = offsets[f]
+                    ctx.viewport = (ox + x, oy + y, w, hh)
+                    self.vao.render(vertices=count, first=first)
+                first += count
+            self.triangles_drawn += total // 3
+            self.hemicubes += 1
+
+    def release(self):
+        for obj in (self.fbo, self.color, self.depth, self.vao, self.ibo, self.vbo, self.prog):
+            obj.release()

@@ -1,0 +1,107 @@
+"""Form-factor rows split across processes, each with its own GL context or ray engine.
+
+Rows are independent, so elements are cut into chunks and handed to a pool of spawned workers;
+each worker builds its renderer once (initializer) and returns CSR pieces. Small jobs run in the
+calling process, where a pool's start-up (about a second per worker) would cost more than it saves.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import time
+
+import numpy as np
+
+#: below this many elements the rows are computed in this process
+MIN_PARALLEL_ELEMENTS = 1500
+
+_WORKER = {}
+
+
+def _init_hemicube(triangles, tri_patch, n_patches, res, diagonal, gl):
+    from .glcontext import create_context, renderer_name
+    from .hemicube import HemicubeRenderer
+
+    ctx, kind = create_context(gl)
+    _WORKER["renderer"] = HemicubeRenderer(ctx, triangles, tri_patch, n_patches, res, diagonal)
+    _WORKER["name"] = f"{renderer_name(ctx)} via {kind}"
+
+
+def _run_hemicube(centroids, normals):
+    r = _WORKER["renderer"]
+    t0, drawn, cubes = time.perf_counter(), r.triangles_drawn, r.hemicubes
+    out = r.rows_for(centroids, normals)
+    return out + ({"renderer": _WORKER["name"], "triangles_drawn": r.triangles_drawn - drawn,
+                   "hemicubes": r.hemicubes - cubes, "busy_seconds": time.perf_counter() - t0},)
+
+
+def _release_worker():
+    r = _WORKER.pop("renderer", None)
+    if r is not None:
+        r.release()
+        r.ctx.release()
+
+
+def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None):
+    """(indptr, indices, values, back, stats) of hemicube rows for every element of ``mesh``."""
+    triangles, tri_patch = mesh.patch_triangles()
+    args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl)
+    return run_rows(_init_hemicube, _run_hemicube, args, mesh.elem_centroid, mesh.elem_normal,
+                    workers=workers, progress=progress, label="hemicubes")
+
+
+def run_rows(init, run, init_args, centroids, normals, *, workers, progress, label):
+    """Drive ``run(centroids_chunk, normals_chunk)`` over all rows, in-process or in a pool."""
+    n = len(centroids)
+    bar = _progress(n, label) if progress else None
+    pieces = []
+    if workers <= 1 or n < MIN_PARALLEL_ELEMENTS:
+        init(*init_args)
+        try:
+            step = 512
+            for s in range(0, n, step):
+                pieces.append(run(centroids[s:s + step], normals[s:s + step]))
+                if bar:
+                    bar.update(len(pieces[-1][3]))
+        finally:
+            _release_worker()
+            _WORKER.clear()
+        workers = 1
+    else:
+        # interleave the chunks so both workers see walls, floor and furniture alike
+        chunk = max(64, min(1024, n // (8 * workers)))
+        starts = list(range(0, n, chunk))
+        ctx = mp.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init,
+                                    initargs=init_args) as pool:
+            futures = {pool.submit(run, centroids[s:s + chunk], normals[s:s + chunk]): i
+                       for i, s in enumerate(starts)}
+            results = [None] * len(starts)
+            for fut in cf.as_completed(futures):
+                results[futures[fut]] = fut.result()
+                if bar:
+                    bar.update(len(results[futures[fut]][3]))
+        pieces = results
+    if bar:
+        bar.close()
+    indptr = [np.zeros(1, dtype=np.int64)]
+    offset = 0
+    for p in pieces:
+        indptr.append(p[0][1:] + offset)
+        offset += p[0][-1]
+    stats = {"renderer": pieces[0][4]["renderer"] if pieces else "",
+             "busy_seconds": float(sum(p[4]["busy_seconds"] for p in pieces))}
+    for key in ("triangles_drawn", "hemicubes", "rays"):
+        if pieces and key in pieces[0][4]:
+            stats[key] = int(sum(p[4][key] for p in pieces))
+    return (np.concatenate(indptr), np.concatenate([p[1] for p in pieces]),
+            np.concatenate([p[2] for p in pieces]), np.concatenate([p[3] for p in pieces]), stats)
+
+
+def _progress(total, label):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # progress is a nicety
+        return None
+    return tqdm(total=total, desc=label, unit="rows", leave=False, mininterval=0.5)

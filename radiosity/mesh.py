@@ -1,0 +1,335 @@
+"""Subdivide a scene's surfaces into patches, and each patch into elements.
+
+Two levels, after Cohen et al. (1986): patches are the unknowns of the radiosity solve, elements
+the receivers of light (form factors are element-to-patch). A parallelogram polygon is cut into a
+grid of near-square cells; any other polygon is triangulated and each triangle cut into k^2 similar
+triangles. Element vertices are shared within a polygon so per-vertex values interpolate smoothly.
+
+All arrays are numpy struct-of-arrays; lengths in metres, areas in m2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances
+from .scene import Scene, polygon_normal_area
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """The patches and elements of a scene.
+
+    vertices : (nv, 3) float64, metres
+    elem_corners : (ne, 4) int64, vertex indices counter-clockwise about the normal; a triangle
+        has -1 in its last column
+    elem_area : (ne,) float64, m2
+    elem_centroid : (ne, 3) float64, metres
+    elem_normal : (ne, 3) float64, unit
+    elem_patch : (ne,) int64, the patch an element belongs to
+    patch_corners : (np, 4) int64, vertex indices of the patch outline (-1 for a triangle's 4th)
+    patch_area, patch_centroid, patch_normal : (np,), (np, 3), (np, 3)
+    patch_surface, patch_material, patch_polygon : (np,) int64, the [[surfaces]] entry, the
+        material index and the source polygon of each patch
+    """
+
+    vertices: np.ndarray
+    elem_corners: np.ndarray
+    elem_area: np.ndarray
+    elem_centroid: np.ndarray
+    elem_normal: np.ndarray
+    elem_patch: np.ndarray
+    patch_corners: np.ndarray
+    patch_area: np.ndarray
+    patch_centroid: np.ndarray
+    patch_normal: np.ndarray
+    patch_surface: np.ndarray
+    patch_material: np.ndarray
+    patch_polygon: np.ndarray
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.elem_area)
+
+    @property
+    def n_patches(self) -> int:
+        return len(self.patch_area)
+
+    @property
+    def elem_surface(self) -> np.ndarray:
+        return self.patch_surface[self.elem_patch]
+
+    @property
+    def elem_material(self) -> np.ndarray:
+        return self.patch_material[self.elem_patch]
+
+    @property
+    def diagonal(self) -> float:
+        """Bounding-box diagonal of the scene, metres."""
+        return float(np.linalg.norm(np.ptp(self.vertices, axis=0)))
+
+    def patch_triangles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Patch outlines as triangles: ((nt, 3, 3) float64 metres, (nt,) int64 patch id)."""
+        return _fan(self.vertices, self.patch_corners)
+
+    def element_triangles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Elements as triangles: ((nt, 3, 3) float64 metres, (nt,) int64 element id)."""
+        return _fan(self.vertices, self.elem_corners)
+
+    def elements_of_patch(self) -> np.ndarray:
+        """(np + 1,) int64 offsets: the elements of patch p are order[off[p]:off[p+1]], order =
+        argsort(elem_patch) (elements are created patch by patch, so order is the identity)."""
+        return np.concatenate([[0], np.cumsum(np.bincount(self.elem_patch, minlength=self.n_patches))])
+
+
+def _fan(vertices, corners):
+    quad = corners[:, 3] >= 0
+    tri_a = corners[:, [0, 1, 2]]
+    tri_b = corners[quad][:, [0, 2, 3]]
+    ids = np.concatenate([np.arange(len(corners)), np.nonzero(quad)[0]])
+    tris = np.concatenate([tri_a, tri_b])
+    order = np.argsort(ids, kind="stable")
+    return vertices[tris[order]], ids[order]
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> Mesh:
+    """Mesh every surface of ``scene``: patches <= max_patch_area, elements <= max_element_area
+    (both m2; elements are never larger than their patch)."""
+    max_element_area = min(max_element_area, max_patch_area)
+    out = _Builder()
+    polygon_index = 0
+    for surface in scene.surfaces:
+        polygons = _merge_parallelograms(surface.polygons, surface.material_ids) \
+            if surface.kind == "mesh" else list(zip(surface.polygons, surface.material_ids.tolist()))
+        for poly, mid in polygons:
+            if len(poly) == 4 and _is_parallelogram(poly):
+                _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid, polygon_index)
+            else:
+                for tri in _triangulate(poly):
+                    _grid_triangle(out, tri, max_patch_area, max_element_area, surface.index, mid, polygon_index)
+            polygon_index += 1
+    return out.finish()
+
+
+class _Builder:
+    def __init__(self):
+        self.vertices, self.elems, self.elem_patch, self.patches, self.patch_info = [], [], [], [], []
+        self.nv = 0
+
+    def add_vertices(self, v: np.ndarray) -> int:
+        base = self.nv
+        self.vertices.append(v)
+        self.nv += len(v)
+        return base
+
+    def finish(self) -> Mesh:
+        vertices = np.concatenate(self.vertices)
+        elem = np.concatenate(self.elems).astype(np.int64)
+        patch = np.concatenate(self.patches).astype(np.int64)
+        elem_patch = np.concatenate(self.elem_patch).astype(np.int64)
+        info = np.concatenate(self.patch_info).astype(np.int64)
+        e_c, e_n, e_a = _corner_geometry(vertices, elem)
+        p_c, p_n, p_a = _corner_geometry(vertices, patch)
+        return Mesh(vertices=vertices, elem_corners=elem, elem_area=e_a, elem_centroid=e_c,
+                    elem_normal=e_n, elem_patch=elem_patch, patch_corners=patch, patch_area=p_a,
+                    patch_centroid=p_c, patch_normal=p_n, patch_surface=info[:, 0],
+                    patch_material=info[:, 1], patch_polygon=info[:, 2])
+
+
+def _corner_geometry(vertices, corners):
+    """Centroid (area-weighted), unit normal and area of quads/triangles given by corner indices."""
+    a, b, c = (vertices[corners[:, i]] for i in range(3))
+    d = np.where((corners[:, 3] >= 0)[:, None], vertices[np.maximum(corners[:, 3], 0)], c)
+    n1 = 0.5 * np.cross(b - a, c - a)
+    n2 = 0.5 * np.cross(c - a, d - a)
+    a1, a2 = np.linalg.norm(n1, axis=1), np.linalg.norm(n2, axis=1)
+    area = a1 + a2
+    normal = (n1 + n2) / area[:, None]
+    centroid = ((a + b + c) / 3 * a1[:, None] + (a + c + d) / 3 * a2[:, None]) / area[:, None]
+    return centroid, normal / np.linalg.norm(normal, axis=1)[:, None], area
+
+
+def _is_parallelogram(poly: np.ndarray) -> bool:
+    diag = np.linalg.norm(poly[2] - poly[0]) + np.linalg.norm(poly[3] - poly[1])
+    return bool(np.linalg.norm(poly[0] + poly[2] - poly[1] - poly[3]) <= 1e-6 * diag)
+
+
+def _grid_counts(la: float, lb: float, max_area: float) -> tuple[int, int]:
+    """Cells along two edges of lengths la, lb (m): cell area <= max_area and cells no more
+    elongated than tolerances.MAX_ASPECT."""
+    side = math.sqrt(max_area)
+    na, nb = max(1, math.ceil(la / side - 1e-9)), max(1, math.ceil(lb / side - 1e-9))
+    while (la / na) * (lb / nb) > max_area * (1 + 1e-9):
+        if la / na >= lb / nb:
+            na += 1
+        else:
+            nb += 1
+    ratio = tolerances.MAX_ASPECT
+    na = max(na, math.ceil(la / (ratio * lb / nb) - 1e-9))
+    nb = max(nb, math.ceil(lb / (ratio * la / na) - 1e-9))
+    return na, nb
+
+
+def _grid_quad(out: _Builder, poly, max_patch, max_elem, surface, material, polygon):
+    o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
+    la, lb = np.linalg.norm(a), np.linalg.norm(b)
+    pa, pb = _grid_counts(la, lb, max_patch)
+    ea, eb = _grid_counts(la / pa, lb / pb, max_elem)
+    na, nb = pa * ea, pb * eb
+    s = np.linspace(0.0, 1.0, na + 1)
+    t = np.linspace(0.0, 1.0, nb + 1)
+    grid = o + s[:, None, None] * a + t[None, :, None] * b  # (na+1, nb+1, 3)
+    base = out.add_vertices(grid.reshape(-1, 3))
+
+    def vid(i, j):
+        return base + i * (nb + 1) + j
+
+    i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
+    # order elements patch by patch
+    patch_of = (i // ea) * pb + (j // eb)
+    order = np.argsort(patch_of.ravel(), kind="stable")
+    i, j = i.ravel()[order], j.ravel()[order]
+    elem = np.stack([vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)], axis=1)
+    pi, pj = np.meshgrid(np.arange(pa), np.arange(pb), indexing="ij")
+    pi, pj = pi.ravel(), pj.ravel()
+    patch = np.stack([vid(pi * ea, pj * eb), vid((pi + 1) * ea, pj * eb),
+                      vid((pi + 1) * ea, (pj + 1) * eb), vid(pi * ea, (pj + 1) * eb)], axis=1)
+    first = sum(len(p) for p in out.patches)
+    out.elems.append(elem)
+    out.elem_patch.append(first + patch_of.ravel()[order])
+    out.patches.append(patch)
+    out.patch_info.append(np.tile([surface, material, polygon], (len(patch), 1)))
+
+
+def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, polygon):
+    area = polygon_normal_area(tri)[1]
+    k = max(1, math.ceil(math.sqrt(area / max_patch) - 1e-9))
+    m = max(1, math.ceil(math.sqrt(area / (k * k) / max_elem) - 1e-9))
+    n = k * m
+    # lattice points p(i, j) = v0 + i/n (v1 - v0) + j/n (v2 - v0), i + j <= n
+    ii, jj = [], []
+    for i in range(n + 1):
+        for j in range(n + 1 - i):
+            ii.append(i)
+            jj.append(j)
+    ii, jj = np.array(ii), np.array(jj)
+    index = -np.ones((n + 1, n + 1), dtype=np.int64)
+    index[ii, jj] = np.arange(len(ii))
+    pts = tri[0] + (ii[:, None] / n) * (tri[1] - tri[0]) + (jj[:, None] / n) * (tri[2] - tri[0])
+    base = out.add_vertices(pts)
+    elems, cent = [], []
+    for i in range(n):
+        for j in range(n - i):
+            elems.append([index[i, j], index[i + 1, j], index[i, j + 1], -1])
+            cent.append(((3 * i + 1) / 3, (3 * j + 1) / 3))
+            if i + j < n - 1:
+                elems.append([index[i + 1, j], index[i + 1, j + 1], index[i, j + 1], -1])
+                cent.append(((3 * i + 2) / 3, (3 * j + 2) / 3))
+    elems = np.array(elems, dtype=np.int64)
+    cent = np.array(cent) / m  # centroid in coarse lattice units
+    ci, cj = np.floor(cent[:, 0]).astype(int), np.floor(cent[:, 1]).astype(int)
+    up = (cent[:, 0] - ci) + (cent[:, 1] - cj) > 1.0
+    # coarse triangles, numbered as the element loop above numbers fine ones
+    coarse_id, patches = {}, []
+    for i in range(k):
+        for j in range(k - i):
+            coarse_id[(i, j, False)] = len(patches)
+            patches.append([index[i * m, j * m], index[(i + 1) * m, j * m], index[i * m, (j + 1) * m], -1])
+            if i + j < k - 1:
+                coarse_id[(i, j, True)] = len(patches)
+                patches.append([index[(i + 1) * m, j * m], index[(i + 1) * m, (j + 1) * m],
+                                index[i * m, (j + 1) * m], -1])
+    patch_of = np.array([coarse_id[(a, b, bool(u))] for a, b, u in zip(ci, cj, up)])
+    order = np.argsort(patch_of, kind="stable")
+    elems = elems[order]
+    elems[:, :3] += base
+    patches = np.array(patches, dtype=np.int64)
+    patches[:, :3] += base
+    first = sum(len(p) for p in out.patches)
+    out.elems.append(elems)
+    out.elem_patch.append(first + patch_of[order])
+    out.patches.append(patches)
+    out.patch_info.append(np.tile([surface, material, polygon], (len(patches), 1)))
+
+
+def _triangulate(poly: np.ndarray) -> list:
+    """Ear-clipping triangulation of a simple planar polygon (k, 3) -> list of (3, 3)."""
+    if len(poly) == 3:
+        return [poly]
+    normal, _ = polygon_normal_area(poly)
+    idx = list(range(len(poly)))
+    tris = []
+    guard = 0
+    while len(idx) > 3 and guard < 10 * len(poly) ** 2:
+        guard += 1
+        for k in range(len(idx)):
+            a, b, c = poly[idx[k - 1]], poly[idx[k]], poly[idx[(k + 1) % len(idx)]]
+            if np.dot(np.cross(b - a, c - b), normal) <= 0:
+                continue  # reflex corner
+            others = [poly[i] for i in idx if i not in (idx[k - 1], idx[k], idx[(k + 1) % len(idx)])]
+            if any(_inside(p, a, b, c, normal) for p in others):
+                continue
+            tris.append(np.array([a, b, c]))
+            del idx[k]
+            break
+        else:
+            break
+    tris.append(poly[idx[:3]])
+    return tris
+
+
+def _inside(p, a, b, c, n) -> bool:
+    return (np.dot(np.cross(b - a, p - a), n) >= 0 and np.dot(np.cross(c - b, p - b), n) >= 0
+            and np.dot(np.cross(a - c, p - c), n) >= 0)
+
+
+def _merge_parallelograms(polygons: list, material_ids: np.ndarray) -> list:
+    """Pair up triangles of a mesh file that share an edge, lie in one plane, carry one material
+    and together form a parallelogram (a CAD rectangle split in two): such pairs are meshed as
+    grids, which avoids the slivers a thin rectangle's two triangles would give."""
+    tris = [np.asarray(p) for p in polygons]
+    out, used = [], [False] * len(tris)
+    key = {}
+    scale = max(float(np.ptp(np.concatenate(tris), axis=0).max()), 1e-30)
+
+    def vkey(v):
+        return tuple(np.round(v / scale * 1e7).astype(np.int64))
+
+    for t, tri in enumerate(tris):
+        if len(tri) != 3:
+            continue
+        for e in range(3):
+            a, b = vkey(tri[e]), vkey(tri[(e + 1) % 3])
+            key.setdefault((min(a, b), max(a, b)), []).append((t, e))
+    for t, tri in enumerate(tris):
+        if used[t]:
+            continue
+        if len(tri) == 3:
+            n_t, _ = polygon_normal_area(tri)
+            for e in range(3):
+                a, b = vkey(tri[e]), vkey(tri[(e + 1) % 3])
+                for s, f in key.get((min(a, b), max(a, b)), []):
+                    if s == t or used[s] or material_ids[s] != material_ids[t]:
+                        continue
+                    other = tris[s]
+                    n_s, _ = polygon_normal_area(other)
+                    if np.dot(n_s, n_t) < 1 - 1e-9:
+                        continue
+                    # quad: tri[e+1], tri[e+2], tri[e], other's apex (opposite the shared edge)
+                    quad = np.array([tri[(e + 1) % 3], tri[(e + 2) % 3], tri[e], other[(f + 2) % 3]])
+                    if _is_parallelogram(quad):
+                        used[t] = used[s] = True
+                        out.append((quad, int(material_ids[t])))
+                        break
+                if used[t]:
+                    break
+        if not used[t]:
+            used[t] = True
+            out.append((tri, int(material_ids[t])))
+    return out

@@ -1,0 +1,94 @@
+"""Solver settings: presets that set patch size, hemicube resolution and tolerance together.
+
+A preset sizes the mesh relative to the scene (a target count of patches over the total surface
+area, capped by an absolute size), so a 0.55 m Cornell box and a 6 m office both get a sensible
+mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the scene's unit.
+
+| preset    | patches (target) | max patch | elements/patch | hemicube | rays/element | tolerance |
+|-----------|------------------|-----------|----------------|----------|--------------|-----------|
+| draft     | 150              | 1.0 m2    | 1              | 64       | 256          | 1e-3      |
+| balanced  | 600              | 0.25 m2   | 4              | 128      | 1024         | 1e-4      |
+| fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      |
+| reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      |
+
+The figures behind these choices are in the README (benchmarks/presets.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from .errors import InputError
+
+PRESETS = {
+    "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3),
+    "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4),
+    "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5),
+    "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6),
+}
+BACKENDS = ("auto", "hemicube", "raycast")
+METHODS = ("gauss-seidel", "jacobi", "gmres")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Resolved solver settings (SI units).
+
+    max_patch_area, max_element_area : m2
+    hemicube : pixels across the full top face of a hemicube
+    rays : rays per element for the raycast backend
+    tolerance : target relative error of B (estimated bound, infinity norm)
+    backend : "auto" | "hemicube" | "raycast"
+    method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
+    """
+
+    preset: str
+    max_patch_area: float
+    max_element_area: float
+    hemicube: int
+    rays: int
+    tolerance: float
+    backend: str = "auto"
+    method: str = "gauss-seidel"
+    max_sweeps: int = 10_000
+
+    def formfactor_key(self) -> dict:
+        """The settings that change form factors (for the cache key)."""
+        return {"max_patch_area": self.max_patch_area, "max_element_area": self.max_element_area,
+                "hemicube": self.hemicube, "rays": self.rays}
+
+
+def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overrides) -> Settings:
+    """Apply the preset named in ``solve`` (default balanced), then explicit keys, then
+    ``overrides`` (command-line options, already in SI units, None meaning "not given")."""
+    file = solve.get("_file")
+    name = overrides.pop("preset", None) or solve.get("preset", "balanced")
+    if name not in PRESETS:
+        raise InputError(file, "solve.preset", f"'{name}' is not one of {', '.join(PRESETS)}")
+    p = PRESETS[name]
+    patch = min(p["cap"], total_area / p["patches"])
+    s = Settings(preset=name, max_patch_area=patch, max_element_area=patch / p["elements_per_patch"],
+                 hemicube=p["hemicube"], rays=p["rays"], tolerance=p["tolerance"])
+    area_scale = unit_scale**2
+    explicit = {}
+    for key in ("max_patch_area", "max_element_area"):
+        if key in solve:
+            explicit[key] = solve[key] * area_scale
+    if "max_patch_area" in explicit and "max_element_area" not in explicit:
+        explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
+    for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps"):
+        if key in solve:
+            explicit[key] = solve[key]
+    explicit.update({k: v for k, v in overrides.items() if v is not None})
+    s = replace(s, **explicit)
+    if s.backend not in BACKENDS:
+        raise InputError(file, "solve.backend", f"'{s.backend}' is not one of {', '.join(BACKENDS)}")
+    if s.method not in METHODS:
+        raise InputError(file, "solve.method", f"'{s.method}' is not one of {', '.join(METHODS)}")
+    if not 8 <= s.hemicube <= 4096 or s.hemicube % 2:
+        raise InputError(file, "solve.hemicube", f"{s.hemicube} must be an even number from 8 to 4096")
+    if s.tolerance >= 1:
+        raise InputError(file, "solve.tolerance", f"{s.tolerance:g} must be below 1")
+    if s.max_element_area > s.max_patch_area:
+        s = replace(s, max_element_area=s.max_patch_area)
+    return s

@@ -1,0 +1,129 @@
+"""A solved scene: per-element radiosity, irradiance, luminance, and how it was obtained.
+
+Saved as ``solution.npz`` (plain arrays, no pickle) plus ``summary.json``, written to temporary
+names and renamed, so an interrupted run never leaves a half-written solution.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .solve import LUMINOUS
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Solution:
+    """Element-level results (ne elements, nv vertices), SI photometric units.
+
+    vertices : (nv, 3) float64 m; elem_corners : (ne, 4) int64 (-1 = triangle)
+    radiosity : (ne, 3) lm/m2; irradiance : (ne, 3) lux; reflectance, emittance : (ne, 3)
+    area : (ne,) m2; normal, centroid : (ne, 3); surface_id, material_id, patch_id : (ne,) int64
+    hidden : (ne,) bool, enclosed elements (under furniture), excluded from the solve
+    summary : dict, what summary.json holds (counts, backend, timings, convergence, energy)
+    """
+
+    vertices: np.ndarray
+    elem_corners: np.ndarray
+    radiosity: np.ndarray
+    irradiance: np.ndarray
+    reflectance: np.ndarray
+    emittance: np.ndarray
+    area: np.ndarray
+    normal: np.ndarray
+    centroid: np.ndarray
+    surface_id: np.ndarray
+    material_id: np.ndarray
+    patch_id: np.ndarray
+    hidden: np.ndarray
+    summary: dict = field(default_factory=dict)
+
+    ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "reflectance", "emittance",
+              "area", "normal", "centroid", "surface_id", "material_id", "patch_id", "hidden")
+
+    @property
+    def illuminance(self) -> np.ndarray:
+        """(ne,) lux, the luminous (Y) value of the irradiance."""
+        return self.irradiance @ LUMINOUS
+
+    @property
+    def luminance(self) -> np.ndarray:
+        """(ne,) cd/m2 = Y(B) / pi for diffuse surfaces."""
+        return (self.radiosity @ LUMINOUS) / np.pi
+
+    def vertex_values(self, values: np.ndarray) -> np.ndarray:
+        """Interpolate element values (ne, ...) to vertices by area-weighted averaging over the
+        elements sharing each vertex (vertices are shared only within a planar polygon, so
+        creases between walls stay sharp). Hidden elements do not contribute."""
+        corners = self.elem_corners
+        w = self.area * ~self.hidden
+        flat = values.reshape(len(values), -1)
+        acc = np.zeros((len(self.vertices), flat.shape[1]))
+        wsum = np.zeros(len(self.vertices))
+        for k in range(4):
+            idx = corners[:, k]
+            ok = idx >= 0
+            np.add.at(acc, idx[ok], flat[ok] * w[ok, None])
+            np.add.at(wsum, idx[ok], w[ok])
+        out = np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0)
+        return out.reshape((len(self.vertices),) + values.shape[1:])
+
+    def save(self, out_dir) -> None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        arrays = {name: getattr(self, name) for name in self.ARRAYS}
+        arrays["format_version"] = np.array(FORMAT_VERSION)
+        atomic_write(out / "solution.npz", lambda f: np.savez_compressed(f, **arrays), binary=True)
+        atomic_write(out / "summary.json", lambda f: f.write(json.dumps(self.summary, indent=2, default=_json_default)))
+
+    @classmethod
+    def load(cls, out_dir) -> "Solution":
+        out = Path(out_dir)
+        npz, js = out / "solution.npz", out / "summary.json"
+        for f in (npz, js):
+            if not f.is_file():
+                raise InputError(f, None, "no solution here (run `radiosity solve` first)")
+        try:
+            with np.load(npz, allow_pickle=False) as data:
+                missing = [a for a in cls.ARRAYS if a not in data]
+                if missing:
+                    raise InputError(npz, missing[0], "array missing from the solution")
+                arrays = {a: data[a] for a in cls.ARRAYS}
+            summary = json.loads(js.read_text())
+        except (ValueError, OSError) as exc:
+            raise InputError(npz, None, f"unreadable solution ({exc})") from None
+        return cls(**arrays, summary=summary)
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+def atomic_write(path: Path, write, *, binary: bool = False) -> None:
+    """Write through ``write(fileobj)`` to a temporary file beside ``path``, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
+            write(f)
+        os.chmod(tmp, 0o644)  # mkstemp makes files private; outputs are ordinary files
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

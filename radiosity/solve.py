@@ -1,0 +1,201 @@
+"""Solve (I - rho K) B = E for the patch radiosities, per colour channel.
+
+Two levels (Cohen et al. 1986): F holds element-to-patch form factors; the patch system uses
+K = area-weighted sum of its elements' rows, K[p, q] = sum_{e in p} A_e F[e, q] / A_p. Element
+radiosities follow in one gather: H_e = sum_q F[e, q] B_q, B_e = E_e + rho_e H_e.
+
+Methods (measured in benchmarks/solver.py):
+- ``gauss-seidel`` (default): sweeps in place, each followed by an ambient correction — the
+  residual's area-weighted mean is removed by adding a uniform radiosity (a one-unknown coarse
+  grid, Cohen et al.'s ambient term made exact). The slow mode of a bright room (rho -> 1) is the
+  near-uniform one, so this keeps the sweep count low even at rho = 0.999.
+- ``jacobi``: plain simultaneous sweeps, for comparison.
+- ``gmres``: scipy's restarted GMRES on the same operator.
+
+Stopping rule: with r = E - (I - rho K) B, the error obeys ||e||_inf <= ||r||_inf / (1 - q),
+q = max_p rho_p sum_q K[p, q] < 1. We stop when that bound, relative to ||B||_inf, is below the
+tolerance: a bound on the error in B, not the raw residual, which near rho = 1 hides a 1/(1-rho)
+larger error.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+LUMINOUS = np.array([0.2126, 0.7152, 0.0722])
+
+
+@dataclass
+class SolveResult:
+    """Patch radiosities and how the solve went.
+
+    B : (np, 3) float64, lm/m2; iterations : sweeps; residual : ||r||_inf / ||B||_inf;
+    error_bound : the relative error bound the loop stopped on; converged : bool
+    history : per-sweep error bounds
+    """
+
+    B: np.ndarray
+    iterations: int
+    residual: float
+    error_bound: float
+    converged: bool
+    method: str
+    seconds: float
+    history: list = field(default_factory=list)
+
+
+def patch_matrix(F, elem_patch, elem_area, visible, n_patches):
+    """K (np, np) CSR float64 from element rows F (ne, np); hidden elements take no part."""
+    from scipy.sparse import csr_matrix, diags
+
+    w = elem_area * visible
+    wsum = np.bincount(elem_patch, weights=w, minlength=n_patches)
+    P = csr_matrix((w, (elem_patch, np.arange(len(elem_patch)))), shape=(n_patches, len(elem_patch)))
+    inv = np.divide(1.0, wsum, out=np.zeros(n_patches), where=wsum > 0)
+    K = (diags(inv) @ P @ F.astype(np.float64)).tocsr()
+    K.sort_indices()
+    return K
+
+
+@njit(cache=True)
+def _gs_sweep(indptr, indices, data, rho, E, B):
+    """One in-place Gauss-Seidel sweep over all channels. Returns nothing."""
+    n, nc = B.shape
+    for i in range(n):
+        for c in range(nc):
+            s = 0.0
+            for k in range(indptr[i], indptr[i + 1]):
+                s += data[k] * B[indices[k], c]
+            B[i, c] = E[i, c] + rho[i, c] * s
+
+
+@njit(cache=True, parallel=True)
+def _matvec(indptr, indices, data, B, out):
+    n, nc = B.shape
+    for i in prange(n):
+        for c in range(nc):
+            s = 0.0
+            for k in range(indptr[i], indptr[i + 1]):
+                s += data[k] * B[indices[k], c]
+            out[i, c] = s
+
+
+def solve_patches(K, rho, E, area, *, tolerance=1e-4, method="gauss-seidel", max_sweeps=10_000,
+                  ambient: bool = True, progress=None) -> SolveResult:
+    """Solve (I - rho K) B = E.
+
+    K : (np, np) CSR; rho, E : (np, 3) reflectance and emittance (lm/m2); area : (np,) m2
+    (zero for hidden patches). Returns a SolveResult.
+    """
+    start = time.perf_counter()
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    E = np.ascontiguousarray(E, dtype=np.float64)
+    n = K.shape[0]
+    indptr, indices, data = K.indptr.astype(np.int64), K.indices.astype(np.int64), K.data.astype(np.float64)
+    rowsum = np.asarray(K.sum(axis=1)).ravel()
+    q = float(np.max(rho * rowsum[:, None])) if n else 0.0
+    amplification = 1.0 / (1.0 - q) if q < 1.0 else np.inf
+    # coarse (ambient) correction: B += c * 1 changes r by -c (1 - rho * rowsum)
+    coarse = area[:, None] * (1.0 - rho * rowsum[:, None])
+    coarse_den = coarse.sum(axis=0)
+    KB = np.zeros_like(E)
+
+    def residual(B):
+        _matvec(indptr, indices, data, B, KB)
+        return E + rho * KB - B
+
+    def bound(r, B):
+        scale = np.maximum(np.max(np.abs(B), axis=0), 1e-300)
+        rel = np.max(np.abs(r), axis=0) / scale
+        if np.isfinite(amplification):
+            return float(np.max(rel) * amplification), float(np.max(rel))
+        return float(np.max(rel)), float(np.max(rel))
+
+    history = []
+    if method == "gmres":
+        B, its = _gmres(K, rho, E, tolerance / min(amplification, 1e12), max_sweeps)
+        r = residual(B)
+        err, res = bound(r, B)
+        history.append(err)
+        return SolveResult(B=B, iterations=its, residual=res, error_bound=err,
+                           converged=err <= tolerance, method=method,
+                           seconds=time.perf_counter() - start, history=history)
+
+    B = E.copy()
+    err, res, it = np.inf, np.inf, 0
+    Bnew = np.empty_like(B)
+    while it < max_sweeps:
+        it += 1
+        if method == "jacobi":
+            _matvec(indptr, indices, data, B, KB)
+            np.multiply(rho, KB, out=Bnew)
+            Bnew += E
+            B, Bnew = Bnew, B
+        elif method == "gauss-seidel":
+            _gs_sweep(indptr, indices, data, rho, E, B)
+        else:
+            raise ValueError(f"unknown solver method {method!r}")
+        r = residual(B)
+        if ambient and method == "gauss-seidel":
+            c = np.divide((area[:, None] * r).sum(axis=0), coarse_den,
+                          out=np.zeros(3), where=coarse_den > 0)
+            B += c
+            r -= c * (1.0 - rho * rowsum[:, None])
+        err, res = bound(r, B)
+        history.append(err)
+        if progress is not None:
+            progress(it, err)
+        if err <= tolerance:
+            break
+        if not np.all(np.isfinite(B)):
+            break
+    return SolveResult(B=B, iterations=it, residual=res, error_bound=err,
+                       converged=bool(err <= tolerance), method=method,
+                       seconds=time.perf_counter() - start, history=history)
+
+
+def _gmres(K, rho, E, rtol, maxiter):
+    from scipy.sparse.linalg import LinearOperator, gmres
+
+    n = K.shape[0]
+    B = np.zeros_like(E)
+    total = 0
+    for c in range(E.shape[1]):
+        r = rho[:, c]
+        op = LinearOperator((n, n), matvec=lambda x, r=r: x - r * (K @ x), dtype=np.float64)
+        count = [0]
+
+        def cb(_, count=count):
+            count[0] += 1
+
+        x, _ = gmres(op, E[:, c], x0=E[:, c], rtol=max(rtol, 1e-15), atol=0.0, restart=50,
+                     maxiter=maxiter, callback=cb, callback_type="pr_norm")
+        B[:, c] = x
+        total = max(total, count[0])
+    return B, total
+
+
+def gather_elements(F, B_patch, rho_e, E_e, visible):
+    """Element irradiance H (ne, 3) lux and radiosity (ne, 3) lm/m2 from patch radiosities."""
+    H = np.asarray(F @ B_patch)
+    H[~visible] = 0.0
+    return H, E_e + rho_e * H
+
+
+def energy_balance(area, E, rho, H, B, rowsum, visible) -> dict:
+    """Luminous flux bookkeeping over visible elements, lm (Y of the RGB flux).
+
+    emitted = sum A E; absorbed = sum A (1 - rho) H; escaped = sum A B (1 - rowsum) (light that
+    leaves the scene or hits the black back of a one-sided surface); residual = the rest.
+    """
+    a = (area * visible)[:, None]
+    emitted = float((a * E).sum(axis=0) @ LUMINOUS)
+    absorbed = float((a * (1.0 - rho) * H).sum(axis=0) @ LUMINOUS)
+    escaped = float((a * B * np.clip(1.0 - rowsum, 0.0, None)[:, None]).sum(axis=0) @ LUMINOUS)
+    resid = emitted - absorbed - escaped
+    return {"emitted_lm": emitted, "absorbed_lm": absorbed, "escaped_lm": escaped,
+            "residual_lm": resid, "relative_residual": resid / emitted if emitted else 0.0}

@@ -1,0 +1,22 @@
+"""Every numerical tolerance of the tool, in one place.
+
+Lengths are relative to the scene's bounding-box diagonal unless a name says otherwise.
+"""
+
+#: hemicube eye and ray origins are lifted this far off their surface (times the scene diagonal)
+SURFACE_OFFSET = 1e-5
+#: near clipping plane of the hemicube (times the scene diagonal)
+HEMICUBE_NEAR = 2e-5
+#: an element whose hemicube or rays see more than this fraction of back faces is hidden
+#: (floor under a box standing on it, a ceiling behind a panel that touches it)
+HIDDEN_BACKFACE_FRACTION = 0.5
+#: polygons: a vertex further than this from the polygon's plane (times its diameter) is non-planar
+PLANARITY = 1e-4
+#: polygons with an area below this (times diameter squared) are degenerate
+DEGENERATE_AREA = 1e-9
+#: largest aspect ratio (long / short side) of a quadrilateral patch or element
+MAX_ASPECT = 2.0
+#: reflectance at or above this is rejected (rho < 1 is required for a solvable system)
+MAX_REFLECTANCE = 1.0
+#: Gauss-Seidel gives up after this many sweeps and reports non-convergence
+MAX_SWEEPS = 100_000
