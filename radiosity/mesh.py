@@ -104,12 +104,17 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
     max_element_area = min(max_element_area, max_patch_area)
     out = _Builder()
     polygon_index = 0
-    for surface in scene.surfaces:
-        polygons = _merge_parallelograms(surface.polygons, surface.material_ids) \
-            if surface.kind == "mesh" else list(zip(surface.polygons, surface.material_ids.tolist()))
+    per_surface = [_merge_parallelograms(s.polygons, s.material_ids) if s.kind == "mesh"
+                   else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
+    edges = np.array([[p[k], p[(k + 1) % len(p)]] for polys in per_surface for p, _ in polys
+                      for k in range(len(p))])
+    min_imprint = math.sqrt(max_element_area)
+    for surface, polygons in zip(scene.surfaces, per_surface):
         for poly, mid in polygons:
             if len(poly) == 4 and _is_parallelogram(poly):
-                _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid, polygon_index)
+                cuts = _imprints(poly, edges, min_imprint)
+                _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid,
+                           polygon_index, cuts)
             else:
                 for tri in _triangulate(poly):
                     _grid_triangle(out, tri, max_patch_area, max_element_area, surface.index, mid, polygon_index)
@@ -176,35 +181,107 @@ def _grid_counts(la: float, lb: float, max_area: float) -> tuple[int, int]:
     return na, nb
 
 
-def _grid_quad(out: _Builder, poly, max_patch, max_elem, surface, material, polygon):
+def _breakpoints(length: float, cuts, side: float) -> np.ndarray:
+    """Patch boundaries along one edge, as parameters in [0, 1]: the imprint ``cuts`` (snapped
+    away when closer than side/4 to another boundary) and then each interval cut into equal
+    pieces no longer than ``side`` metres."""
+    fixed = [0.0, 1.0]
+    snap = 0.25 * side / length
+    for c in sorted(cuts):
+        if all(abs(c - f) > snap for f in fixed):
+            fixed.append(c)
+    fixed.sort()
+    out = [0.0]
+    for lo, hi in zip(fixed[:-1], fixed[1:]):
+        n = max(1, math.ceil((hi - lo) * length / side - 1e-9))
+        out.extend(lo + (hi - lo) * np.arange(1, n + 1) / n)
+    return np.array(out)
+
+
+def _grid_quad(out: _Builder, poly, max_patch, max_elem, surface, material, polygon, cuts=((), ())):
+    """Mesh a parallelogram as a tensor grid of patches, each a grid of elements. ``cuts`` are
+    parameters along the two edges where another surface touches this one (see `_imprints`)."""
     o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
     la, lb = np.linalg.norm(a), np.linalg.norm(b)
     pa, pb = _grid_counts(la, lb, max_patch)
-    ea, eb = _grid_counts(la / pa, lb / pb, max_elem)
-    na, nb = pa * ea, pb * eb
-    s = np.linspace(0.0, 1.0, na + 1)
-    t = np.linspace(0.0, 1.0, nb + 1)
-    grid = o + s[:, None, None] * a + t[None, :, None] * b  # (na+1, nb+1, 3)
+    side_a, side_b = la / pa, lb / pb
+    s_patch = _breakpoints(la, cuts[0], side_a)
+    t_patch = _breakpoints(lb, cuts[1], side_b)
+    ea, eb = _grid_counts(side_a, side_b, max_elem)
+    # element lattice: every patch interval cut into pieces no longer than the element side
+    s_el, s_owner = _refine(s_patch, la, side_a / ea)
+    t_el, t_owner = _refine(t_patch, lb, side_b / eb)
+    na, nb = len(s_el) - 1, len(t_el) - 1
+    grid = o + s_el[:, None, None] * a + t_el[None, :, None] * b  # (na+1, nb+1, 3)
     base = out.add_vertices(grid.reshape(-1, 3))
 
     def vid(i, j):
         return base + i * (nb + 1) + j
 
+    npa, npb = len(s_patch) - 1, len(t_patch) - 1
     i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
-    # order elements patch by patch
-    patch_of = (i // ea) * pb + (j // eb)
-    order = np.argsort(patch_of.ravel(), kind="stable")
+    patch_of = s_owner[i] * npb + t_owner[j]
+    order = np.argsort(patch_of.ravel(), kind="stable")  # elements patch by patch
     i, j = i.ravel()[order], j.ravel()[order]
     elem = np.stack([vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)], axis=1)
-    pi, pj = np.meshgrid(np.arange(pa), np.arange(pb), indexing="ij")
+    # patch corners on the element lattice
+    s_first = np.searchsorted(s_owner, np.arange(npa))
+    s_last = np.searchsorted(s_owner, np.arange(npa), side="right")
+    t_first = np.searchsorted(t_owner, np.arange(npb))
+    t_last = np.searchsorted(t_owner, np.arange(npb), side="right")
+    pi, pj = np.meshgrid(np.arange(npa), np.arange(npb), indexing="ij")
     pi, pj = pi.ravel(), pj.ravel()
-    patch = np.stack([vid(pi * ea, pj * eb), vid((pi + 1) * ea, pj * eb),
-                      vid((pi + 1) * ea, (pj + 1) * eb), vid(pi * ea, (pj + 1) * eb)], axis=1)
+    patch = np.stack([vid(s_first[pi], t_first[pj]), vid(s_last[pi], t_first[pj]),
+                      vid(s_last[pi], t_last[pj]), vid(s_first[pi], t_last[pj])], axis=1)
     first = sum(len(p) for p in out.patches)
     out.elems.append(elem)
     out.elem_patch.append(first + patch_of.ravel()[order])
     out.patches.append(patch)
     out.patch_info.append(np.tile([surface, material, polygon], (len(patch), 1)))
+
+
+def _refine(breaks: np.ndarray, length: float, side: float):
+    """Element breakpoints inside patch breakpoints; returns (params, owning patch per interval)."""
+    params, owner = [0.0], []
+    for k, (lo, hi) in enumerate(zip(breaks[:-1], breaks[1:])):
+        n = max(1, math.ceil((hi - lo) * length / side - 1e-9))
+        params.extend(lo + (hi - lo) * np.arange(1, n + 1) / n)
+        owner.extend([k] * n)
+    return np.array(params), np.array(owner, dtype=np.int64)
+
+
+def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float):
+    """Where other surfaces touch a parallelogram: parameters (s cuts, t cuts) of the lines,
+    parallel to its edges, along which an edge of another polygon lies in its plane (the
+    footprint of a cabinet on the floor). Such lines become patch boundaries, so no patch lies
+    half under the cabinet. Edges shorter than ``min_length`` (a desk leg) are left to the
+    hidden-element detection of the form factors.
+
+    edges : (m, 2, 3) float64, every polygon edge of the scene, metres
+    """
+    o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
+    n = np.cross(a, b)
+    n /= np.linalg.norm(n)
+    size = max(np.linalg.norm(a), np.linalg.norm(b))
+    tol = tolerances.PLANARITY * size
+    d = (edges - o) @ n
+    inplane = np.all(np.abs(d) < tol, axis=1)
+    e = edges[inplane] - o
+    if len(e) == 0:
+        return (), ()
+    # parameters in the (a, b) basis
+    G = np.array([[a @ a, a @ b], [a @ b, b @ b]])
+    st = np.linalg.solve(G, np.stack([e @ a, e @ b], axis=-1).reshape(-1, 2).T).T.reshape(-1, 2, 2)
+    eps = 1e-6
+    cuts_s, cuts_t = [], []
+    for (s0, t0), (s1, t1) in st:
+        length_s, length_t = abs(s1 - s0) * np.linalg.norm(a), abs(t1 - t0) * np.linalg.norm(b)
+        overlap = lambda lo, hi: min(hi, 1.0) - max(lo, 0.0) > eps  # noqa: E731
+        if abs(t1 - t0) < eps and eps < t0 < 1 - eps and length_s >= min_length and overlap(min(s0, s1), max(s0, s1)):
+            cuts_t.append(float(t0))
+        elif abs(s1 - s0) < eps and eps < s0 < 1 - eps and length_t >= min_length and overlap(min(t0, t1), max(t0, t1)):
+            cuts_s.append(float(s0))
+    return cuts_s, cuts_t
 
 
 def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, polygon):

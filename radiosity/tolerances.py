@@ -7,9 +7,13 @@ Lengths are relative to the scene's bounding-box diagonal unless a name says oth
 SURFACE_OFFSET = 1e-5
 #: near clipping plane of the hemicube (times the scene diagonal)
 HEMICUBE_NEAR = 2e-5
-#: an element whose hemicube or rays see more than this fraction of back faces is hidden
-#: (floor under a box standing on it, a ceiling behind a panel that touches it)
+#: an element whose hemicube or rays see at least this fraction of back faces is hidden (floor
+#: under a box standing on it, a ceiling behind a panel that touches it); a smaller back fraction
+#: is taken as the part of the element covered by a solid, and its row is renormalized
 HIDDEN_BACKFACE_FRACTION = 0.5
+#: an element whose row sums to less than this sees nothing at all (the bottom of a box standing
+#: on the floor looks out of the room): it is hidden too
+HIDDEN_EMPTY_ROW = 1e-6
 #: polygons: a vertex further than this from the polygon's plane (times its diameter) is non-planar
 PLANARITY = 1e-4
 #: polygons with an area below this (times diameter squared) are degenerate

@@ -40,6 +40,23 @@ class FormFactors:
     stats: dict = field(default_factory=dict)
 
 
+def classify_hidden(matrix, back):
+    """Hidden elements and the renormalized matrix.
+
+    Back faces are the inside of solids: an element seeing mostly back faces lies under or
+    inside one (hidden, its row zeroed), one seeing a few is partly covered and its row is
+    divided by the uncovered fraction; an element that sees nothing at all is hidden too.
+    """
+    from scipy.sparse import diags
+
+    rows = np.asarray(matrix.sum(axis=1)).ravel()
+    hidden = (back >= tolerances.HIDDEN_BACKFACE_FRACTION) | (rows < tolerances.HIDDEN_EMPTY_ROW)
+    scale = np.where(hidden, 0.0, 1.0 / np.maximum(1.0 - back, 1e-12))
+    matrix = (diags(scale.astype(np.float32)) @ matrix).tocsr()
+    matrix.eliminate_zeros()
+    return hidden, matrix
+
+
 def default_workers() -> int:
     return max(1, min(os.cpu_count() or 1, 8))
 
@@ -102,7 +119,7 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
     else:
         raise ValueError(f"unknown form-factor backend {backend!r}")
     matrix = csr_matrix((values, indices, indptr), shape=(mesh.n_elements, mesh.n_patches))
-    hidden = back > tolerances.HIDDEN_BACKFACE_FRACTION
+    hidden, matrix = classify_hidden(matrix, back)
     stats["seconds"] = time.perf_counter() - start
     stats["workers"] = workers
     return FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=backend,

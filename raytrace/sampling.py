@@ -1,0 +1,166 @@
+"""Sample generators for the ray engine: directions, tangent frames, points on surfaces.
+
+Every function maps given uniform numbers (or a given `numpy.random.Generator`) to samples, so
+the caller controls the random stream and the stratification. The per-sample kernels with
+branches (`cosine_hemisphere`, `frame_from_normal`) are compiled with numba; the linear maps
+(`sample_triangle`, `sample_parallelogram`) are single numpy expressions and broadcast.
+
+Shapes: m samples; vectors are (m, 3) float64. Points are in metres, directions are unit vectors.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, fastmath=False)
+def _cosine_hemisphere_kernel(u1, u2, out):  # pragma: no cover - compiled
+    quarter_pi = 0.25 * np.pi
+    for i in range(u1.shape[0]):
+        # Shirley-Chiu concentric map of [0,1)^2 onto the unit disk (area preserving)
+        a = 2.0 * u1[i] - 1.0
+        b = 2.0 * u2[i] - 1.0
+        if a == 0.0 and b == 0.0:
+            x = 0.0
+            y = 0.0
+        elif abs(a) > abs(b):
+            r = a
+            phi = quarter_pi * (b / a)
+            x = r * np.cos(phi)
+            y = r * np.sin(phi)
+        else:
+            r = b
+            phi = 0.5 * np.pi - quarter_pi * (a / b)
+            x = r * np.cos(phi)
+            y = r * np.sin(phi)
+        # Malley: lift the disk point onto the hemisphere
+        out[i, 0] = x
+        out[i, 1] = y
+        out[i, 2] = np.sqrt(max(0.0, 1.0 - x * x - y * y))
+
+
+def cosine_hemisphere(u1, u2) -> np.ndarray:
+    """Cosine-weighted directions on the upper hemisphere (local frame, z up), Malley's method.
+
+    A uniform point on the unit disk (Shirley-Chiu concentric map, which keeps stratification)
+    is lifted to the hemisphere; the density is ``pdf(w) = cos(theta) / pi`` per steradian.
+
+    Parameters
+    ----------
+    u1, u2 : (m,) float64, uniform numbers in [0, 1)
+
+    Returns
+    -------
+    (m, 3) float64, unit directions with z >= 0
+    """
+    a = np.ascontiguousarray(np.ravel(u1), dtype=np.float64)
+    b = np.ascontiguousarray(np.ravel(u2), dtype=np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"u1 and u2 must have the same length, got {a.shape} and {b.shape}")
+    out = np.empty((a.shape[0], 3))
+    _cosine_hemisphere_kernel(a, b, out)
+    return out
+
+
+def stratified_2d(n_x: int, n_y: int, rng: np.random.Generator) -> np.ndarray:
+    """Jittered samples: one uniform point in each cell of an ``n_x`` by ``n_y`` grid.
+
+    Parameters
+    ----------
+    n_x, n_y : int >= 1, strata along the first and second coordinate
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (n_x * n_y, 2) float64 in [0, 1)^2; row ``i * n_y + j`` lies in cell (i, j)
+    """
+    if n_x < 1 or n_y < 1:
+        raise ValueError(f"need at least one stratum per axis, got {n_x} x {n_y}")
+    i, j = np.meshgrid(np.arange(n_x), np.arange(n_y), indexing="ij")
+    jitter = rng.random((n_x * n_y, 2))
+    s = np.empty((n_x * n_y, 2))
+    s[:, 0] = (i.ravel() + jitter[:, 0]) / n_x
+    s[:, 1] = (j.ravel() + jitter[:, 1]) / n_y
+    # (i + u) / n can round up to exactly 1.0 for u just below 1; keep the half-open interval
+    np.minimum(s, np.nextafter(1.0, 0.0), out=s)
+    return s
+
+
+@numba.njit(cache=True, fastmath=False)
+def _frame_kernel(n, t, b):  # pragma: no cover - compiled
+    for i in range(n.shape[0]):
+        x, y, z = n[i, 0], n[i, 1], n[i, 2]
+        sign = math.copysign(1.0, z)
+        a = -1.0 / (sign + z)
+        c = x * y * a
+        t[i, 0] = 1.0 + sign * x * x * a
+        t[i, 1] = sign * c
+        t[i, 2] = -sign * x
+        b[i, 0] = c
+        b[i, 1] = sign + y * y * a
+        b[i, 2] = -y
+
+
+def frame_from_normal(n) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal tangent frames (Duff et al. 2017, "Building an orthonormal basis, revisited").
+
+    Branchless in the normal's direction (no special case near the poles); ``(t, b, n)`` is a
+    right-handed orthonormal basis.
+
+    Parameters
+    ----------
+    n : (m, 3) float64, unit normals
+
+    Returns
+    -------
+    t, b : (m, 3) float64 each, unit tangent and bitangent, ``t x b = n``
+    """
+    nn = np.ascontiguousarray(n, dtype=np.float64)
+    if nn.ndim != 2 or nn.shape[1] != 3:
+        raise ValueError(f"normals must be (m, 3), got {nn.shape}")
+    t = np.empty_like(nn)
+    b = np.empty_like(nn)
+    _frame_kernel(nn, t, b)
+    return t, b
+
+
+def sample_triangle(v0, v1, v2, u1, u2) -> np.ndarray:
+    """Uniform points on triangles (square-root parametrisation).
+
+    ``p = (1 - sqrt(u1)) v0 + sqrt(u1) (1 - u2) v1 + sqrt(u1) u2 v2``.
+
+    Parameters
+    ----------
+    v0, v1, v2 : (m, 3) or (3,) float64, metres, triangle vertices (broadcast)
+    u1, u2 : (m,) float64, uniform numbers in [0, 1)
+
+    Returns
+    -------
+    (m, 3) float64, metres
+    """
+    s = np.sqrt(np.asarray(u1, dtype=np.float64))[:, None]
+    w = np.asarray(u2, dtype=np.float64)[:, None]
+    v0 = np.asarray(v0, dtype=np.float64)
+    return v0 + s * ((1.0 - w) * (np.asarray(v1, dtype=np.float64) - v0)
+                     + w * (np.asarray(v2, dtype=np.float64) - v0))
+
+
+def sample_parallelogram(o, a, b, u1, u2) -> np.ndarray:
+    """Uniform points ``o + u1 a + u2 b`` on parallelograms.
+
+    Parameters
+    ----------
+    o : (m, 3) or (3,) float64, metres, a corner
+    a, b : (m, 3) or (3,) float64, metres, the edge vectors from that corner
+    u1, u2 : (m,) float64, uniform numbers in [0, 1)
+
+    Returns
+    -------
+    (m, 3) float64, metres
+    """
+    return (np.asarray(o, dtype=np.float64)
+            + np.asarray(u1, dtype=np.float64)[:, None] * np.asarray(a, dtype=np.float64)
+            + np.asarray(u2, dtype=np.float64)[:, None] * np.asarray(b, dtype=np.float64))

@@ -1,0 +1,153 @@
+"""The commands end to end: `radiosity solve` writes what DESIGN.md names; `export` converts;
+the form-factor cache lets a material change re-solve without recomputing; the GL context chain
+(EGL, OSMesa) and the raycast fallback each run for real."""
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+
+ROOM = """
+[materials.wall]
+reflectance = 0.6
+[materials.lamp]
+reflectance = 0.8
+emittance = {emittance}
+[[surfaces]]
+box = {{ min = [0, 0, 0], max = [3, 2, 2.5] }}
+material = "wall"
+[[surfaces]]
+polygon = [[1, 0.5, 2.49], [1, 1.5, 2.49], [2, 1.5, 2.49], [2, 0.5, 2.49]]
+material = "lamp"
+[solve]
+preset = "draft"
+"""
+
+
+@pytest.fixture
+def room(tmp_path):
+    path = tmp_path / "room.toml"
+    path.write_text(ROOM.format(emittance=1000))
+    return path
+
+
+def solve(scene, out, *extra, env=None):
+    proc = run_cli("solve", scene, "-o", out, "-q", *extra, env=env)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_solve_writes_the_contract(room, tmp_path):
+    import pyvista as pv
+
+    out = tmp_path / "out"
+    summary = solve(room, out)
+    for name in ("solution.vtp", "solution.npz", "summary.json"):
+        assert (out / name).is_file()
+    mesh = pv.read(out / "solution.vtp")
+    n = summary["counts"]["elements"]
+    assert mesh.n_cells == n
+    for name, shape in [("radiosity", (n, 3)), ("irradiance", (n, 3)), ("illuminance", (n,)),
+                        ("luminance", (n,)), ("reflectance", (n, 3)), ("emittance", (n, 3)),
+                        ("area", (n,)), ("surface_id", (n,)), ("material_id", (n,)), ("patch_id", (n,))]:
+        assert mesh.cell_data[name].shape == shape, name
+    for name in ("radiosity", "luminance"):
+        assert name in mesh.point_data
+    # luminance = Y(B) / pi, illuminance = Y(H), B = E + rho H
+    B, H = mesh.cell_data["radiosity"], mesh.cell_data["irradiance"]
+    Y = np.array([0.2126, 0.7152, 0.0722])
+    assert np.allclose(mesh.cell_data["luminance"], B @ Y / np.pi)
+    assert np.allclose(mesh.cell_data["illuminance"], H @ Y)
+    rho, E = mesh.cell_data["reflectance"], mesh.cell_data["emittance"]
+    assert np.allclose(B, E + rho * H, rtol=1e-6, atol=1e-9)
+    assert np.isclose(mesh.cell_data["area"].sum(), 2 * (6 + 7.5 + 5) + 1.0)
+    for key in ("counts", "form_factors", "solver", "energy", "timings"):
+        assert key in summary
+    assert summary["counts"]["patches"] > 0 and summary["counts"]["surfaces"] == 2
+    assert summary["form_factors"]["backend"] in ("hemicube", "raycast")
+    assert summary["form_factors"]["renderer"]
+    assert summary["solver"]["iterations"] >= 1 and summary["solver"]["converged"]
+    for stage in ("meshing", "form_factors", "solve", "export"):
+        assert summary["timings"][stage] >= 0
+    e = summary["energy"]
+    assert e["emitted_lm"] == pytest.approx(1000.0)     # 1 m2 at 1000 lm/m2
+    assert abs(e["relative_residual"]) < 0.02
+
+
+def test_export_formats(room, tmp_path):
+    import pyvista as pv
+    import trimesh
+
+    out = tmp_path / "out"
+    summary = solve(room, out)
+    n = summary["counts"]["elements"]
+    for suffix in ("vtp", "vtk", "vtu"):
+        target = tmp_path / f"room.{suffix}"
+        proc = run_cli("export", out, "-o", target)
+        assert proc.returncode == 0, proc.stderr
+        mesh = pv.read(target)
+        assert mesh.n_cells == n and "radiosity" in mesh.cell_data
+    for suffix in ("glb", "ply"):
+        target = tmp_path / f"room.{suffix}"
+        assert run_cli("export", out, "-o", target).returncode == 0
+        loaded = trimesh.load(target, force="mesh")
+        assert len(loaded.faces) >= n
+        colors = loaded.visual.vertex_colors
+        assert colors[:, :3].max() > 100   # lit, not black
+
+
+def test_cache_reuses_form_factors_when_only_materials_change(room, tmp_path):
+    cache = {"RADIOSITY_CACHE": str(tmp_path / "ffcache")}
+    first = solve(room, tmp_path / "a", env=cache)
+    assert first["form_factors"]["cached"] is False
+    text = room.read_text().replace("reflectance = 0.6", "reflectance = 0.3").replace(
+        "emittance = 1000", "emittance = 2000")
+    room.write_text(text)
+    second = solve(room, tmp_path / "b", env=cache)
+    assert second["form_factors"]["cached"] is True
+    assert second["form_factors"]["cache_key"] == first["form_factors"]["cache_key"]
+    assert second["energy"]["emitted_lm"] == pytest.approx(2000.0)
+    # a geometry change misses the cache
+    room.write_text(text.replace("max = [3, 2, 2.5]", "max = [3, 2, 2.6]"))
+    third = solve(room, tmp_path / "c", env=cache)
+    assert third["form_factors"]["cached"] is False
+
+
+def test_hemicube_on_egl(room, tmp_path):
+    s = solve(room, tmp_path / "out", "--backend", "hemicube", "--no-cache")
+    assert s["form_factors"]["backend"] == "hemicube"
+    assert "via egl" in s["form_factors"]["renderer"]
+
+
+def test_hemicube_on_osmesa(room, tmp_path):
+    s = solve(room, tmp_path / "out", "--backend", "hemicube", "--no-cache",
+              env={"RADIOSITY_GL": "osmesa"})
+    assert "via osmesa" in s["form_factors"]["renderer"]
+    ref = solve(room, tmp_path / "ref", "--backend", "hemicube", "--no-cache")
+    a = np.load(tmp_path / "out" / "solution.npz")["radiosity"]
+    b = np.load(tmp_path / "ref" / "solution.npz")["radiosity"]
+    assert np.allclose(a, b, rtol=1e-4)   # same rasterizer behind both: same answer
+
+
+def test_raycast_when_no_gl_context(room, tmp_path):
+    # an impossible context kind leaves no GL: auto must fall back to ray casting
+    s = solve(room, tmp_path / "out", "--no-cache", env={"RADIOSITY_GL": "none"})
+    assert s["form_factors"]["backend"] == "raycast"
+    assert "Embree" in s["form_factors"]["renderer"]
+    proc = run_cli("solve", room, "-o", tmp_path / "x", "--backend", "hemicube", "-q",
+                   env={"RADIOSITY_GL": "none"})
+    assert proc.returncode == 1 and "OpenGL" in proc.stderr
+
+
+def test_sample_rooms_load():
+    from radiosity.mesh import build_mesh
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene import load_scene
+
+    for name in ("office", "cornell_box"):
+        scene = load_scene(ROOT / "sample_rooms" / name / "scene.toml")
+        st = scene_settings(scene)
+        mesh = build_mesh(scene, st.max_patch_area, st.max_element_area)
+        assert 200 < mesh.n_patches < 2000
