@@ -20,15 +20,23 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="solve a scene and write OUT/solution.{vtp,npz}, summary.json")
     s.add_argument("scene", type=Path)
     s.add_argument("-o", "--out", type=Path, required=True)
-    s.add_argument("--preset", choices=["draft", "balanced", "fine", "reference"])
-    s.add_argument("--backend", choices=["auto", "hemicube", "raycast"])
-    s.add_argument("--method", choices=["gauss-seidel", "jacobi", "gmres"])
-    s.add_argument("--hemicube", type=int, help="hemicube resolution (pixels across the top face)")
-    s.add_argument("--rays", type=int, help="rays per element (raycast backend)")
-    s.add_argument("--workers", type=int, help="processes for the form factors (default: cores)")
+    _solver_options(s)
     s.add_argument("--no-cache", action="store_true", help="neither read nor write the form-factor cache")
-    s.add_argument("--json", action="store_true", help="print summary.json on stdout")
-    s.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+    a = sub.add_parser("analyze", help="solve if needed, then sensor grids: OUT/grids/*.csv|png, OUT/report.json")
+    a.add_argument("scene", type=Path)
+    a.add_argument("-o", "--out", type=Path, required=True)
+    _solver_options(a)
+    a.add_argument("--dim", action="append", default=[], metavar="NAME=FACTOR",
+                   help="dim a luminaire for a what-if run (repeatable); reuses cached form factors")
+
+    b = sub.add_parser("batch", help="analyze many scenes in parallel on dask.distributed")
+    b.add_argument("scenes", type=Path, nargs="+")
+    b.add_argument("-o", "--out", type=Path, required=True)
+    b.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: cores)")
+    b.add_argument("--scheduler", help="address of an existing Dask scheduler (tcp://host:8786)")
+    b.add_argument("--preset", choices=["draft", "balanced", "fine", "reference"])
+    b.add_argument("-q", "--quiet", action="store_true")
 
     e = sub.add_parser("export", help="write a solution's lit mesh to .vtp/.vtk/.vtu/.glb/.ply")
     e.add_argument("solution", type=Path, help="a folder written by `radiosity solve`")
@@ -36,28 +44,91 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _solver_options(p):
+    p.add_argument("--preset", choices=["draft", "balanced", "fine", "reference"])
+    p.add_argument("--backend", choices=["auto", "hemicube", "raycast"])
+    p.add_argument("--method", choices=["gauss-seidel", "jacobi", "gmres"])
+    p.add_argument("--hemicube", type=int, help="hemicube resolution (pixels across the top face)")
+    p.add_argument("--rays", type=int, help="rays per element and per sensor point")
+    p.add_argument("--workers", type=int, help="processes for the form factors (default: cores)")
+    p.add_argument("--json", action="store_true", help="print the summary (report) as JSON on stdout")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+
+def _settings(args, scene):
+    from radiosity.pipeline import scene_settings
+
+    return scene_settings(scene, preset=args.preset, backend=args.backend, method=args.method,
+                          hemicube=args.hemicube, rays=args.rays)
+
+
+def _log(args):
+    return None if args.quiet or args.json else (lambda msg: print(msg, file=sys.stderr))
+
+
+def _parse_dim(items, scene_path) -> dict:
+    from radiosity.errors import InputError
+
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            factor = float(value)
+        except ValueError:
+            factor = -1.0
+        if not sep or not name or not factor >= 0:
+            raise InputError(scene_path, "--dim", f"'{item}' is not NAME=FACTOR with FACTOR >= 0")
+        out[name] = factor
+    return out
+
+
 def cmd_solve(args) -> int:
-    from radiosity.export import export
-    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.pipeline import scene_digest, solve_scene, write_solution
     from radiosity.scene import load_scene
 
     t0 = time.perf_counter()
     scene = load_scene(args.scene)
-    settings = scene_settings(scene, preset=args.preset, backend=args.backend, method=args.method,
-                              hemicube=args.hemicube, rays=args.rays)
-    log = None if args.quiet or args.json else (lambda msg: print(msg, file=sys.stderr))
-    sol = solve_scene(scene, settings, workers=args.workers, progress=not (args.quiet or args.json),
+    settings = _settings(args, scene)
+    log = _log(args)
+    sol = solve_scene(scene, settings, workers=args.workers, progress=log is not None,
                       use_cache=not args.no_cache, log=log)
-    t1 = time.perf_counter()
-    export(sol, args.out / "solution.vtp")
-    sol.summary["timings"]["export"] = time.perf_counter() - t1
-    sol.summary["timings"]["total"] = time.perf_counter() - t0
-    sol.save(args.out)
+    sol.summary["scene_sha256"] = scene_digest(scene)
+    write_solution(sol, args.out, t_start=t0)
     if args.json:
         print(json.dumps(sol.summary, indent=2, default=str))
     elif log:
         log(f"wrote {args.out}/solution.vtp, solution.npz, summary.json "
             f"({sol.summary['timings']['total']:.1f} s)")
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from radiosity.pipeline import analyze_scene
+    from radiosity.scene import load_scene
+
+    scene = load_scene(args.scene)
+    dim = _parse_dim(args.dim, args.scene)
+    log = _log(args)
+    report = analyze_scene(scene, args.out, _settings(args, scene), dim=dim, workers=args.workers,
+                           progress=log is not None, log=log)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    elif log:
+        for name, st in report["grids"].items():
+            log(f"{name}: E_avg {st['E_avg']:.1f} lx, E_min {st['E_min']:.1f}, E_max {st['E_max']:.1f}, "
+                f"U0 {st['U0']:.2f}, {st['points']} points")
+        log(f"wrote {args.out}/report.json and {args.out}/grids/")
+    return 0
+
+
+def cmd_batch(args) -> int:
+    from radiosity.batch import run_batch
+
+    rows = run_batch(args.scenes, args.out, workers=args.workers, scheduler=args.scheduler,
+                     preset=args.preset, progress=not args.quiet)
+    failed = sum(r["status"] != "ok" for r in rows)
+    if not args.quiet:
+        print(f"wrote {args.out}/batch.csv: {len(rows)} rows, {failed} failed", file=sys.stderr)
     return 0
 
 
@@ -75,7 +146,8 @@ def main(argv=None) -> int:
     from radiosity.errors import InputError
 
     try:
-        return {"solve": cmd_solve, "export": cmd_export}[args.command](args)
+        return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
+                "export": cmd_export}[args.command](args)
     except InputError as exc:
         print(f"radiosity: error: {exc.one_line()}", file=sys.stderr)
         return 2

@@ -30,6 +30,7 @@ def to_polydata(sol: Solution):
     cd = mesh.cell_data
     cd["radiosity"] = sol.radiosity
     cd["irradiance"] = sol.irradiance
+    cd["direct"] = sol.direct
     cd["illuminance"] = sol.illuminance
     cd["luminance"] = sol.luminance
     cd["reflectance"] = sol.reflectance

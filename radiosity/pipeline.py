@@ -13,7 +13,7 @@ from .formfactors import compute_form_factors
 from .mesh import build_mesh
 from .presets import Settings, resolve_settings
 from .solution import Solution
-from .solve import energy_balance, gather_elements, patch_matrix, solve_patches
+from .solve import LUMINOUS, energy_balance, gather_elements, patch_matrix, solve_patches
 
 
 class Timer:
@@ -43,15 +43,14 @@ def _area(poly):
 
 
 def solve_scene(scene, settings: Settings | None = None, *, workers=None, progress=False,
-                use_cache: bool = True, cache_folder=None, gl=None, log=None) -> Solution:
-    """Solve ``scene``; returns a Solution whose summary holds counts, timings and convergence."""
-    settings = settings or scene_settings(scene)
-    if scene.luminaires:
-        from .errors import InputError
+                use_cache: bool = True, cache_folder=None, gl=None, log=None,
+                dim: dict | None = None) -> Solution:
+    """Solve ``scene``; returns a Solution whose summary holds counts, timings and convergence.
 
-        raise InputError(scene.path, "luminaires", "photometric and point luminaires need the "
-                         "direct-light stage, which this version does not have yet; use an "
-                         "emitting surface (a material with emittance)")
+    dim : extra dimming per luminaire name (what-if runs reuse the cached form factors and the
+    cached direct light of each luminaire, which scale linearly).
+    """
+    settings = settings or scene_settings(scene)
     timer = Timer()
     say = log or (lambda msg: None)
     with timer.stage("meshing"):
@@ -80,19 +79,39 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     rho_m = np.array([m.reflectance for m in mats])
     emit_m = np.array([m.emittance for m in mats])
     visible = ~ff.hidden
+    rho_e = rho_m[mesh.elem_material]
+    emit_e = emit_m[mesh.elem_material]
+    direct = np.zeros((mesh.n_elements, 3))
+    sources = []
+    direct_cached = []
+    if scene.luminaires:
+        from .lights import make_sources
+
+        with timer.stage("direct_light"):
+            sources = make_sources(scene, dim=dim)
+            per_source, direct_cached = _direct_per_source(mesh, sources, ff.hidden, use_cache,
+                                                           cache_folder)
+            for src, h in zip(sources, per_source):
+                direct += h[:, None] * src.scale[None, :]
+        say(f"direct light: {len(sources)} luminaires")
     with timer.stage("solve"):
         K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, visible, mesh.n_patches)
-        patch_visible = np.bincount(mesh.elem_patch, weights=visible, minlength=mesh.n_patches) > 0
+        w = mesh.elem_area * visible
+        wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
+        patch_visible = wsum > 0
         rho_p = rho_m[mesh.patch_material]
-        emit_p = emit_m[mesh.patch_material]
+        # first shot: the luminaires' direct light, reflected, is each patch's source term
+        first = np.stack([np.bincount(mesh.elem_patch, weights=w * direct[:, c], minlength=mesh.n_patches)
+                          for c in range(3)], axis=1) / np.maximum(wsum, 1e-300)[:, None]
+        emit_p = emit_m[mesh.patch_material] + rho_p * first
         result = solve_patches(K, rho_p, emit_p, mesh.patch_area * patch_visible,
                                tolerance=settings.tolerance, method=settings.method,
                                max_sweeps=settings.max_sweeps)
-        rho_e = rho_m[mesh.elem_material]
-        emit_e = emit_m[mesh.elem_material]
-        H, B = gather_elements(ff.matrix, result.B, rho_e, emit_e, visible)
+        H, B = gather_elements(ff.matrix, result.B, rho_e, emit_e, visible, direct=direct)
         rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
-        balance = energy_balance(mesh.elem_area, emit_e, rho_e, H, B, rowsum, visible)
+        balance = energy_balance(mesh.elem_area, emit_e, rho_e, H, B, rowsum, visible, direct=direct)
+        if sources:
+            balance["luminaires_lm"] = float(sum(s.lumens * (s.scale @ LUMINOUS) for s in sources))
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
 
     summary = {
@@ -104,29 +123,131 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    "materials": len(mats)},
         "materials": [m.name for m in mats],
         "surfaces": [s.label for s in scene.surfaces],
-        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+        "settings": _plain(settings),
         "form_factors": {"backend": ff.backend, "renderer": ff.renderer, "cached": cached,
                          "cache_key": key, **{k: v for k, v in ff.stats.items() if k != "cached"}},
         "solver": {"method": result.method, "iterations": result.iterations,
                    "final_residual": result.residual, "error_estimate": result.error_bound,
                    "converged": result.converged, "tolerance": settings.tolerance},
         "energy": balance,
-        "stages": {"ran": ["meshing", "form_factors", "solve"],
+        "luminaires": [{"name": s.name, "lumens": s.lumens, "scale": s.scale.tolist(),
+                        "direct_cached": c} for s, c in zip(sources, direct_cached)],
+        "stages": {"ran": ["meshing", "form_factors"] + (["direct_light"] if sources else []) + ["solve"],
                    "skipped": _skipped(scene)},
         "timings": timer.stages,
     }
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
-                    irradiance=H, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
+                    irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                     surface_id=mesh.elem_surface, material_id=mesh.elem_material,
                     patch_id=mesh.elem_patch, hidden=ff.hidden, summary=summary)
 
 
+def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder):
+    """Each luminaire's direct irradiance on the elements, (ne,) lux before dimming and colour,
+    from the cache where the mesh and the luminaire's placement and photometry are unchanged."""
+    import hashlib
+
+    from .lights import element_direct
+
+    digest = ff_cache.mesh_digest(mesh)
+    out, cached, missing = [None] * len(sources), [False] * len(sources), []
+    for i, src in enumerate(sources):
+        key = hashlib.sha256(f"direct-v1:{digest}:{src.identity}".encode()).hexdigest()
+        arr = ff_cache.load_array(key, cache_folder) if use_cache else None
+        if arr is not None and arr.shape == (mesh.n_elements,):
+            out[i], cached[i] = arr, True
+        else:
+            missing.append((i, key))
+    if missing:
+        from raytrace.intersect import Intersector
+
+        engine = Intersector(mesh.patch_triangles()[0])
+        computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden)
+        for (i, key), h in zip(missing, computed):
+            out[i] = h
+            if use_cache:
+                ff_cache.store_array(key, h, cache_folder)
+    return out, cached
+
+
 def _skipped(scene) -> dict:
     skipped = {}
+    if not scene.luminaires:
+        skipped["direct_light"] = "no luminaires in the scene"
     if not any(m.is_specular for m in scene.materials):
         skipped["specular_transfer"] = "no specular or transmitting material in the scene"
     else:
         skipped["specular_transfer"] = ("not in this version: specular and transmitted light is "
                                         "treated as absorbed; only the diffuse part is solved")
     return skipped
+
+
+def scene_digest(scene) -> str:
+    """sha256 of the scene file and every file it references (meshes, photometry)."""
+    import hashlib
+
+    h = hashlib.sha256(scene.path.read_bytes())
+    for lum in scene.luminaires:
+        if lum.photometry is not None:
+            h.update(lum.photometry.read_bytes())
+    for f in scene.referenced_files:
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> None:
+    """OUT/solution.vtp, OUT/solution.npz, OUT/summary.json (the export timed in the summary)."""
+    from pathlib import Path
+
+    from .export import export
+
+    out = Path(out_dir)
+    t1 = time.perf_counter()
+    export(sol, out / "solution.vtp")
+    sol.summary["timings"]["export"] = time.perf_counter() - t1
+    if t_start is not None:
+        sol.summary["timings"]["total"] = time.perf_counter() - t_start
+    sol.save(out)
+
+
+def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,
+                  workers=None, progress=False, log=None, reuse: bool = True) -> dict:
+    """What `radiosity analyze` does: solve (or reuse OUT's solution of the same scene and
+    settings), evaluate the sensor grids, write the solution, grids and report. Returns the report."""
+    from pathlib import Path
+
+    from .analysis import evaluate_grids, write_report
+
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    settings = settings or scene_settings(scene)
+    digest = scene_digest(scene)
+    sol = None
+    if reuse and not dim and (out / "solution.npz").is_file():
+        try:
+            old = Solution.load(out)
+            same = (old.summary.get("scene_sha256") == digest
+                    and old.summary.get("settings") == _plain(settings))
+            sol = old if same else None
+        except Exception:  # a stale or foreign folder: solve afresh
+            sol = None
+    reused = sol is not None
+    if sol is None:
+        sol = solve_scene(scene, settings, workers=workers, progress=progress, log=log, dim=dim)
+        sol.summary["scene_sha256"] = digest
+        if dim:
+            sol.summary["dimmed"] = dim
+    t1 = time.perf_counter()
+    grids = evaluate_grids(scene, sol, n_rays=settings.rays, dim=dim)
+    sol.summary["timings"]["grids"] = time.perf_counter() - t1
+    if not reused:
+        write_solution(sol, out, t_start=t0)
+    report = write_report(out, scene, sol, grids, extra={
+        "solution_reused": reused, "dimmed": dim or {},
+        "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}})
+    return report
+
+
+def _plain(settings: Settings) -> dict:
+    return {k: getattr(settings, k) for k in settings.__dataclass_fields__}

@@ -74,6 +74,7 @@ class Surface:
     label: str
     polygons: list
     material_ids: np.ndarray
+    source: Path | None = None  # the mesh file, for mesh surfaces
 
 
 @dataclass(frozen=True)
@@ -132,6 +133,7 @@ class Scene:
     views: list = field(default_factory=list)
     solve: dict = field(default_factory=dict)
     length_unit: str = "m"
+    referenced_files: tuple = ()  # mesh files (photometry files are on the luminaires)
 
     @property
     def unit_scale(self) -> float:
@@ -201,8 +203,9 @@ class _Table:
             values = [_number(self, name, value)] * 3
         for v in values:
             if v < minimum or (below is not None and v >= below) or (maximum is not None and v > maximum):
-                bound = f"< {below}" if below is not None else (f"<= {maximum}" if maximum is not None else "")
-                raise self.error(name, f"{v:g} is out of range (must be >= {minimum:g} {bound})".strip())
+                bound = f" and < {below:g}" if below is not None else (
+                    f" and <= {maximum:g}" if maximum is not None else "")
+                raise self.error(name, f"{v:g} is out of range (must be >= {minimum:g}{bound})")
         return np.array(values, dtype=np.float64)
 
     def finish(self):
@@ -281,9 +284,10 @@ def load_scene(path) -> Scene:
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
     if not emitting and not luminaires:
         raise InputError(path, "surfaces", "nothing emits light: no luminaires and no surface with an emitting material")
+    files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit)
+                 length_unit=unit, referenced_files=files)
 
 
 def _read_materials(top: _Table) -> list:
@@ -337,8 +341,9 @@ def _read_surfaces(top: _Table, materials: list, scale: float, folder: Path) -> 
         else:
             polygons, ids = _mesh_surface(t, materials, scale, folder)
         t.finish()
+        source = (folder / t.data["mesh"]).resolve() if kind == "mesh" else None
         surfaces.append(Surface(index=i, kind=kind, label=label, polygons=polygons,
-                                material_ids=np.asarray(ids, dtype=np.int64)))
+                                material_ids=np.asarray(ids, dtype=np.int64), source=source))
     return surfaces
 
 

@@ -25,7 +25,8 @@ class Solution:
     """Element-level results (ne elements, nv vertices), SI photometric units.
 
     vertices : (nv, 3) float64 m; elem_corners : (ne, 4) int64 (-1 = triangle)
-    radiosity : (ne, 3) lm/m2; irradiance : (ne, 3) lux; reflectance, emittance : (ne, 3)
+    radiosity : (ne, 3) lm/m2; irradiance : (ne, 3) lux, of which ``direct`` (ne, 3) lux came
+    straight from luminaires; reflectance, emittance : (ne, 3)
     area : (ne,) m2; normal, centroid : (ne, 3); surface_id, material_id, patch_id : (ne,) int64
     hidden : (ne,) bool, enclosed elements (under furniture), excluded from the solve
     summary : dict, what summary.json holds (counts, backend, timings, convergence, energy)
@@ -44,10 +45,12 @@ class Solution:
     material_id: np.ndarray
     patch_id: np.ndarray
     hidden: np.ndarray
+    direct: np.ndarray
     summary: dict = field(default_factory=dict)
 
-    ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "reflectance", "emittance",
-              "area", "normal", "centroid", "surface_id", "material_id", "patch_id", "hidden")
+    ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
+              "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",
+              "hidden")
 
     @property
     def illuminance(self) -> np.ndarray:

@@ -179,21 +179,26 @@ def _gmres(K, rho, E, rtol, maxiter):
     return B, total
 
 
-def gather_elements(F, B_patch, rho_e, E_e, visible):
-    """Element irradiance H (ne, 3) lux and radiosity (ne, 3) lm/m2 from patch radiosities."""
+def gather_elements(F, B_patch, rho_e, E_e, visible, *, direct=None):
+    """Element irradiance H (ne, 3) lux and radiosity (ne, 3) lm/m2 from patch radiosities,
+    plus the luminaires' ``direct`` irradiance (ne, 3) where given."""
     H = np.asarray(F @ B_patch)
+    if direct is not None:
+        H = H + direct
     H[~visible] = 0.0
     return H, E_e + rho_e * H
 
 
-def energy_balance(area, E, rho, H, B, rowsum, visible) -> dict:
+def energy_balance(area, E, rho, H, B, rowsum, visible, *, direct=None) -> dict:
     """Luminous flux bookkeeping over visible elements, lm (Y of the RGB flux).
 
-    emitted = sum A E; absorbed = sum A (1 - rho) H; escaped = sum A B (1 - rowsum) (light that
+    emitted = sum A E + the luminaires' flux landing on surfaces (sum A H_direct); absorbed = sum A (1 - rho) H; escaped = sum A B (1 - rowsum) (light that
     leaves the scene or hits the black back of a one-sided surface); residual = the rest.
     """
     a = (area * visible)[:, None]
     emitted = float((a * E).sum(axis=0) @ LUMINOUS)
+    if direct is not None:
+        emitted += float((a * direct).sum(axis=0) @ LUMINOUS)
     absorbed = float((a * (1.0 - rho) * H).sum(axis=0) @ LUMINOUS)
     escaped = float((a * B * np.clip(1.0 - rowsum, 0.0, None)[:, None]).sum(axis=0) @ LUMINOUS)
     resid = emitted - absorbed - escaped

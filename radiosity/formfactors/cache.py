@@ -60,3 +60,28 @@ def store(key: str, ff: FormFactors, folder: Path | None = None) -> Path:
                                           shape=np.array(m.shape), back_fraction=ff.back_fraction,
                                           hidden=ff.hidden, meta=np.array(meta)), binary=True)
     return path
+
+
+def mesh_digest(mesh) -> str:
+    """sha256 over the mesh arrays alone (for caches of other per-element quantities)."""
+    h = hashlib.sha256()
+    for arr in (mesh.vertices, mesh.elem_corners, mesh.patch_corners, mesh.elem_patch):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def load_array(key: str, folder: Path | None = None) -> np.ndarray | None:
+    """A cached plain array (e.g. a luminaire's direct light on the elements), or None."""
+    path = (folder or cache_dir()) / f"{key}.npy"
+    if not path.is_file():
+        return None
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError):
+        return None
+
+
+def store_array(key: str, array: np.ndarray, folder: Path | None = None) -> Path:
+    path = (folder or cache_dir()) / f"{key}.npy"
+    atomic_write(path, lambda f: np.save(f, array, allow_pickle=False), binary=True)
+    return path

@@ -1,0 +1,258 @@
+"""Sensor grids, illuminance statistics and reports: what `radiosity analyze` writes.
+
+Illuminance at a sensor point = direct + indirect:
+- direct: luminaires by shadow rays (exact point-source law I cos / d^2), emitting surfaces by
+  stratified shadow rays to points on them (soft shadows);
+- indirect: gathered from the solution with stratified cosine-weighted rays from the point,
+  each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E).
+
+Work planes lie ``height`` above the floor (the lowest upward-facing surface) over its outline,
+``margin`` in from its edges; points inside furniture or off the floor are left out.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import tolerances
+from .solution import Solution, atomic_write
+from .solve import LUMINOUS
+
+
+@dataclass
+class GridResult:
+    """Illuminance on one sensor grid.
+
+    points : (k, 3) m; normals : (k, 3); direct, indirect : (k, 3) lux (RGB)
+    shape : (nu, nv) of the full lattice; index : (k,) flat lattice index of each valid point
+    axes : (origin (3,), u (3,), v (3,)) of the lattice, metres
+    """
+
+    name: str
+    points: np.ndarray
+    normals: np.ndarray
+    direct: np.ndarray
+    indirect: np.ndarray
+    shape: tuple
+    index: np.ndarray
+    axes: tuple
+    dropped: int = 0
+
+    @property
+    def illuminance(self) -> np.ndarray:
+        """(k,) lux, luminous (Y) total."""
+        return (self.direct + self.indirect) @ LUMINOUS
+
+    def stats(self) -> dict:
+        return illuminance_stats(self.illuminance)
+
+
+def illuminance_stats(values: np.ndarray) -> dict:
+    """E_avg, E_min, E_max (lux), U0 = E_min / E_avg, U1 = E_min / E_max, point count."""
+    if len(values) == 0:
+        return {"E_avg": 0.0, "E_min": 0.0, "E_max": 0.0, "U0": 0.0, "U1": 0.0, "points": 0}
+    e_avg, e_min, e_max = float(values.mean()), float(values.min()), float(values.max())
+    return {"E_avg": e_avg, "E_min": e_min, "E_max": e_max,
+            "U0": e_min / e_avg if e_avg > 0 else 0.0, "U1": e_min / e_max if e_max > 0 else 0.0,
+            "points": int(len(values))}
+
+
+class SceneRays:
+    """An Embree intersector over a solution's elements, mapping hits back to elements."""
+
+    def __init__(self, sol: Solution):
+        from raytrace.intersect import Intersector
+
+        corners = sol.elem_corners
+        quad = corners[:, 3] >= 0
+        tris = np.concatenate([corners[:, :3], corners[quad][:, [0, 2, 3]]])
+        self.tri_elem = np.concatenate([np.arange(len(corners)), np.nonzero(quad)[0]])
+        self.engine = Intersector(sol.vertices[tris])
+        self.diagonal = float(np.linalg.norm(np.ptp(sol.vertices, axis=0)))
+        self.offset = tolerances.SURFACE_OFFSET * self.diagonal
+
+
+def lattice_for(grid, sol: Solution, up: np.ndarray):
+    """(origin, u, v, nu, nv, normal) of a grid's point lattice; points at cell centres."""
+    if grid.height is None:
+        u, v = grid.u, grid.v
+        nu = max(1, round(np.linalg.norm(u) / grid.spacing))
+        nv = max(1, round(np.linalg.norm(v) / grid.spacing))
+        n = np.cross(u, v)
+        return grid.origin, u, v, nu, nv, n / np.linalg.norm(n)
+    up = up / np.linalg.norm(up)
+    e1 = np.array([1.0, 0, 0]) if abs(up[0]) < 0.9 else np.array([0, 1.0, 0])
+    e1 = e1 - (e1 @ up) * up
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    floor = (sol.normal @ up > 0.99)
+    level = (sol.centroid @ up)
+    if not floor.any():
+        from .errors import InputError
+
+        raise InputError(None, f"grids.{grid.name}", "the scene has no upward-facing floor for a work plane")
+    base = level[floor].min()
+    on_floor = floor & (level < base + 1e-6 * max(1.0, abs(base)) + 1e-9)
+    corners = sol.elem_corners[on_floor]
+    pts = sol.vertices[corners[corners >= 0]]
+    c1, c2 = pts @ e1, pts @ e2
+    lo1, hi1 = c1.min() + grid.margin, c1.max() - grid.margin
+    lo2, hi2 = c2.min() + grid.margin, c2.max() - grid.margin
+    nu = max(1, math.floor((hi1 - lo1) / grid.spacing + 1e-9))
+    nv = max(1, math.floor((hi2 - lo2) / grid.spacing + 1e-9))
+    # centre the lattice in the available range: spacing exact, the remainder split evenly
+    s1 = lo1 + 0.5 * ((hi1 - lo1) - nu * grid.spacing)
+    s2 = lo2 + 0.5 * ((hi2 - lo2) - nv * grid.spacing)
+    origin = s1 * e1 + s2 * e2 + (base + grid.height) * up
+    return origin, e1 * nu * grid.spacing, e2 * nv * grid.spacing, nu, nv, up
+
+
+def grid_points(grid, sol: Solution, up, rays: SceneRays):
+    """Points of a grid, with points inside solids or off the floor dropped (work planes).
+
+    Returns (points (k, 3), normal (3,), shape, index (k,), axes)."""
+    origin, u, v, nu, nv, normal = lattice_for(grid, sol, up)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    pts = origin + ((i.ravel() + 0.5) / nu)[:, None] * u + ((j.ravel() + 0.5) / nv)[:, None] * v
+    index = np.arange(nu * nv)
+    if grid.height is not None:
+        # over the floor: the first surface below faces up at us; not inside a solid: the first
+        # surface above is not the back of a face
+        down = rays.engine.intersect(pts, np.tile(-normal, (len(pts), 1)))
+        upw = rays.engine.intersect(pts, np.tile(normal, (len(pts), 1)))
+        ok = down.hit & ~down.backface & ~(upw.hit & upw.backface)
+        pts, index = pts[ok], index[ok]
+    return pts, normal, (nu, nv), index, (origin, u, v)
+
+
+def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int, *, seed=0):
+    """Indirect irradiance (k, 3) lux at points: mean reflected radiosity (B - E) over
+    stratified cosine-weighted rays."""
+    from raytrace.sampling import cosine_hemisphere, frame_from_normal
+
+    k = len(points)
+    out = np.zeros((k, 3))
+    if k == 0:
+        return out
+    reflected = np.clip(sol.radiosity - sol.emittance, 0.0, None)
+    side = max(1, int(math.isqrt(n_rays)))
+    n = side * side
+    per = max(1, (1 << 20) // n)
+    rng = np.random.default_rng(seed)
+    cells = np.arange(n)
+    for s in range(0, k, per):
+        p = points[s:s + per]
+        nn = normals[s:s + per]
+        m = len(p)
+        u1 = ((cells % side)[None] + rng.random((m, n))) / side
+        u2 = ((cells // side)[None] + rng.random((m, n))) / side
+        local = cosine_hemisphere(u1.ravel(), u2.ravel()).reshape(m, n, 3)
+        t, b = frame_from_normal(nn)
+        dirs = local[..., 0:1] * t[:, None] + local[..., 1:2] * b[:, None] + local[..., 2:3] * nn[:, None]
+        origins = np.repeat(p + rays.offset * nn, n, axis=0)
+        hits = rays.engine.intersect(origins, dirs.reshape(-1, 3))
+        elem = np.where(hits.hit & ~hits.backface, rays.tri_elem[np.maximum(hits.triangle, 0)], -1)
+        val = np.where((elem >= 0)[:, None], reflected[np.maximum(elem, 0)], 0.0)
+        out[s:s + per] = val.reshape(m, n, 3).mean(axis=1)
+    return out
+
+
+def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None = None) -> list:
+    """Illuminance on every ``[[grids]]`` entry of ``scene`` from the solution ``sol``."""
+    from .lights import area_irradiance, emitter_samples, make_sources, point_irradiance
+
+    if not scene.grids:
+        return []
+    rays = SceneRays(sol)
+    sources = make_sources(scene, dim=dim)
+    samples = emitter_samples(sol.vertices, sol.elem_corners, sol.normal, sol.area, sol.surface_id,
+                              sol.emittance, sol.hidden)
+    out = []
+    for grid in scene.grids:
+        pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays)
+        normals = np.tile(normal, (len(pts), 1))
+        direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset)
+        for src in sources:
+            direct += point_irradiance(src, pts, normals, rays.engine, rays.offset)[:, None] * src.scale
+        indirect = gather_indirect(pts, normals, sol, rays, n_rays)
+        out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
+                              indirect=indirect, shape=shape, index=index, axes=axes,
+                              dropped=int(shape[0] * shape[1] - len(pts))))
+    return out
+
+
+def surface_stats(scene, sol: Solution) -> list:
+    """Per [[surfaces]] entry: visible area (m2), average illuminance (lux) and luminance (cd/m2)."""
+    vis = ~sol.hidden
+    out = []
+    E, L = sol.illuminance, sol.luminance
+    for s in scene.surfaces:
+        sel = (sol.surface_id == s.index) & vis
+        a = sol.area[sel]
+        total = float(a.sum())
+        out.append({"surface": s.label, "area_m2": total,
+                    "E_avg": float((E[sel] * a).sum() / total) if total > 0 else 0.0,
+                    "L_avg": float((L[sel] * a).sum() / total) if total > 0 else 0.0})
+    return out
+
+
+def write_grid_csv(path: Path, g: GridResult) -> None:
+    d, i = g.direct @ LUMINOUS, g.indirect @ LUMINOUS
+    lines = ["x,y,z,illuminance,direct,indirect"]
+    lines += [f"{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},{e:.6g},{a:.6g},{b:.6g}"
+              for p, e, a, b in zip(g.points, d + i, d, i)]
+    atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
+
+
+def write_heatmap(path: Path, g: GridResult) -> None:
+    """A heat map of the grid's illuminance with a colour bar in lux and the statistics."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nu, nv = g.shape
+    img = np.full(nu * nv, np.nan)
+    img[g.index] = g.illuminance
+    img = img.reshape(nu, nv).T
+    origin, u, v = g.axes
+    lu, lv = np.linalg.norm(u), np.linalg.norm(v)
+    st = g.stats()
+    fig, ax = plt.subplots(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
+    im = ax.imshow(img, origin="lower", extent=(0, lu, 0, lv), cmap="inferno", interpolation="nearest")
+    fig.colorbar(im, ax=ax, label="Illuminance (lx)", shrink=0.85)
+    ax.set_xlabel("u (m)")
+    ax.set_ylabel("v (m)")
+    ax.set_title(g.name)
+    fig.text(0.5, 0.01, f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
+             f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
+             f"{st['points']} points", ha="center", fontsize=8)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(path, lambda f: f.write(buf.getvalue()), binary=True)
+
+
+def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | None = None) -> dict:
+    """Write OUT/grids/NAME.csv, OUT/grids/NAME.png and OUT/report.json; returns the report."""
+    out = Path(out_dir)
+    (out / "grids").mkdir(parents=True, exist_ok=True)
+    report = {"scene": str(scene.path), "name": scene.name, "grids": {}, "surfaces": surface_stats(scene, sol)}
+    for g in grids:
+        write_grid_csv(out / "grids" / f"{g.name}.csv", g)
+        write_heatmap(out / "grids" / f"{g.name}.png", g)
+        st = g.stats()
+        st["direct_avg"] = float((g.direct @ LUMINOUS).mean()) if len(g.points) else 0.0
+        st["indirect_avg"] = float((g.indirect @ LUMINOUS).mean()) if len(g.points) else 0.0
+        st["dropped_points"] = g.dropped
+        report["grids"][g.name] = st
+    report.update(extra or {})
+    atomic_write(out / "report.json", lambda f: f.write(json.dumps(report, indent=2)))
+    return report

@@ -1,0 +1,219 @@
+"""Direct light: luminaires (photometric or bare point sources) and emitting surfaces, onto
+elements and sensor points, with shadow rays through Embree.
+
+The luminaires' direct irradiance on the elements is the radiosity solve's first shot:
+E_i = rho_i * H_direct_i enters the right-hand side. Emitting surfaces stay in the system as
+emittance (their light travels through F); for sensor points they are sampled directly by
+stratified shadow rays to points on them, so their shadows are soft.
+
+Luminaire frame: the aim is the photometric nadir (-z of the luminaire); C = 0 (the luminaire's
++x) is the world x axis projected on the plane normal to the aim (world y where the aim is along
+x), turned by ``rotation`` degrees about the aim.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from . import tolerances
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class Source:
+    """A luminaire ready to evaluate.
+
+    position : (3,) m; frame : (3, 3) rows x, y, z of the luminaire in world coordinates
+    photometry : radiosity.photometry.Photometry or None (then ``intensity`` cd, isotropic)
+    scale : (3,) dimming times colour per channel
+    """
+
+    name: str
+    position: np.ndarray
+    frame: np.ndarray
+    photometry: object
+    intensity: float | None
+    scale: np.ndarray
+    identity: str  # what the direct light depends on besides dimming/colour (cache key part)
+
+    def candela(self, directions: np.ndarray) -> np.ndarray:
+        """(m,) cd towards world unit ``directions`` (m, 3), before dimming and colour."""
+        if self.photometry is None:
+            return np.full(len(directions), float(self.intensity))
+        local = directions @ self.frame.T
+        return self.photometry.intensity_dir(local)
+
+    @cached_property
+    def lumens(self) -> float:
+        """Luminous flux of the source, lm, before dimming."""
+        if self.photometry is None:
+            return 4.0 * math.pi * float(self.intensity)
+        return float(self.photometry.flux())
+
+
+def luminaire_frame(aim: np.ndarray, rotation_deg: float) -> np.ndarray:
+    """(3, 3) rows x, y, z of the luminaire frame: z = -aim, x from world x (or y) turned about aim."""
+    z = -aim / np.linalg.norm(aim)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    r = math.radians(rotation_deg)
+    # turn x and y about the aim (= -z): positive rotation is counter-clockwise seen from above
+    # for a downlight, i.e. about +z
+    x, y = math.cos(r) * x + math.sin(r) * y, -math.sin(r) * x + math.cos(r) * y
+    return np.stack([x, y, z])
+
+
+def make_sources(scene, *, dim: dict | None = None) -> list[Source]:
+    """Sources of the scene's ``[[luminaires]]``; ``dim`` maps names to extra dimming factors."""
+    from .photometry import load_photometry
+
+    dim = dict(dim or {})
+    unknown = set(dim) - {l.name for l in scene.luminaires}
+    if unknown:
+        raise InputError(scene.path, "luminaires", f"no luminaire named '{sorted(unknown)[0]}' to dim")
+    out = []
+    for lum in scene.luminaires:
+        phot = load_photometry(lum.photometry) if lum.photometry is not None else None
+        frame = luminaire_frame(lum.aim, lum.rotation)
+        ident = hashlib.sha256()
+        ident.update(np.concatenate([lum.position, frame.ravel()]).tobytes())
+        if phot is not None:
+            ident.update(lum.photometry.read_bytes())
+        else:
+            ident.update(repr(float(lum.intensity)).encode())
+        scale = lum.dimming * dim.get(lum.name, 1.0) * lum.color
+        out.append(Source(name=lum.name, position=lum.position, frame=frame, photometry=phot,
+                          intensity=lum.intensity, scale=scale, identity=ident.hexdigest()))
+    return out
+
+
+def point_irradiance(source: Source, points, normals, intersector, offset: float) -> np.ndarray:
+    """Direct irradiance (m,) lux from one source (before its scale) at points (m, 3) m with
+    unit normals (m, 3), shadowed by the scene."""
+    v = points - source.position
+    d2 = np.einsum("ij,ij->i", v, v)
+    d = np.sqrt(d2)
+    dirs = v / np.maximum(d, 1e-300)[:, None]
+    cos_r = -np.einsum("ij,ij->i", dirs, normals)
+    lit = (cos_r > 0) & (d > 0)
+    out = np.zeros(len(points))
+    if not lit.any():
+        return out
+    idx = np.nonzero(lit)[0]
+    I = source.candela(dirs[idx])
+    origins = points[idx] + offset * normals[idx]
+    to_light = source.position - origins
+    dist = np.linalg.norm(to_light, axis=1)
+    blocked = intersector.occluded(origins, to_light, dist * (1.0 - 1e-7) - offset)
+    out[idx] = np.where(blocked, 0.0, I * cos_r[idx] / d2[idx])
+    return out
+
+
+def element_points(mesh, per_side: int = 2):
+    """Sample points on every element: the centres of a per_side x per_side sub-grid of each
+    quad (per_side^2 sub-triangle centroids of each triangle). Returns ((ne*k, 3) m, k)."""
+    v = mesh.vertices
+    c = mesh.elem_corners
+    a, b, cc = v[c[:, 0]], v[c[:, 1]], v[c[:, 2]]
+    d = v[np.maximum(c[:, 3], 0)]
+    quad = c[:, 3] >= 0
+    n = per_side
+    g = (np.arange(n) + 0.5) / n
+    s, t = np.meshgrid(g, g, indexing="ij")
+    s, t = s.ravel(), t.ravel()
+    pq = a[:, None] + s[None, :, None] * (b - a)[:, None] + t[None, :, None] * (d - a)[:, None]
+    # triangles: centroids of the n^2 sub-triangles of the regular subdivision
+    bary = []
+    for i in range(n):
+        for j in range(n - i):
+            bary.append(((3 * i + 1) / (3 * n), (3 * j + 1) / (3 * n)))
+            if i + j < n - 1:
+                bary.append(((3 * i + 2) / (3 * n), (3 * j + 2) / (3 * n)))
+    bary = np.array(bary)
+    pt = a[:, None] + bary[None, :, 0:1] * (b - a)[:, None] + bary[None, :, 1:2] * (cc - a)[:, None]
+    pts = np.where(quad[:, None, None], pq, pt)
+    return pts.reshape(-1, 3), n * n
+
+
+def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2) -> np.ndarray:
+    """Direct irradiance of each source on each element, averaged over sample points.
+
+    Returns (n_sources, ne) float64 lux, before each source's scale (dimming x colour).
+    """
+    pts, k = element_points(mesh, per_side)
+    normals = np.repeat(mesh.elem_normal, k, axis=0)
+    offset = tolerances.SURFACE_OFFSET * mesh.diagonal
+    out = np.zeros((len(sources), mesh.n_elements))
+    for i, src in enumerate(sources):
+        h = point_irradiance(src, pts, normals, intersector, offset).reshape(-1, k).mean(axis=1)
+        out[i] = np.where(hidden, 0.0, h)
+    return out
+
+
+def emitter_samples(vertices, corners, normals, areas, surface_ids, emittance, hidden, *,
+                    samples_per_emitter: int = 256, seed=0):
+    """Stratified points on emitting elements for soft direct light at sensor points.
+
+    vertices (nv, 3) m; corners (ne, 4); normals (ne, 3); areas (ne,) m2; surface_ids (ne,);
+    emittance (ne, 3) lm/m2; hidden (ne,) bool. Each emitting surface gets at least about
+    ``samples_per_emitter`` points, spread as a jittered grid on each of its elements.
+    Returns (points (s, 3) m, normals (s, 3), weights (s, 3) = L dA in cd, L = E / pi).
+    """
+    emitting = np.nonzero((emittance.max(axis=1) > 0) & ~hidden)[0]
+    if len(emitting) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+    surf = surface_ids[emitting]
+    per_surface = np.bincount(surf)
+    side = max(1, math.ceil(math.sqrt(samples_per_emitter / max(1, per_surface[surf].min()))))
+    rng = np.random.default_rng(seed)
+    v = vertices
+    c = corners[emitting]
+    a, b, cc = v[c[:, 0]], v[c[:, 1]], v[c[:, 2]]
+    d = v[np.maximum(c[:, 3], 0)]
+    quad = (c[:, 3] >= 0)[:, None, None]
+    i, j = np.meshgrid(np.arange(side), np.arange(side), indexing="ij")
+    u1 = (i.ravel()[None] + rng.random((len(emitting), side * side))) / side
+    u2 = (j.ravel()[None] + rng.random((len(emitting), side * side))) / side
+    pq = a[:, None] + u1[..., None] * (b - a)[:, None] + u2[..., None] * (d - a)[:, None]
+    su = np.sqrt(u1)[..., None]
+    pt = a[:, None] + su * ((1 - u2[..., None]) * (b - a)[:, None] + u2[..., None] * (cc - a)[:, None])
+    pts = np.where(quad, pq, pt).reshape(-1, 3)
+    k = side * side
+    nrm = np.repeat(normals[emitting], k, axis=0)
+    weights = np.repeat(emittance[emitting] / np.pi * (areas[emitting] / k)[:, None], k, axis=0)
+    return pts, nrm, weights
+
+
+def area_irradiance(points, normals, samples, intersector, offset: float, *, chunk: int = 1 << 20):
+    """Direct irradiance (m, 3) lux at sensor points from emitter samples (see emitter_samples):
+    sum over samples of L dA cos_r cos_e / d^2, shadowed."""
+    spts, snrm, sw = samples
+    m = len(points)
+    out = np.zeros((m, 3))
+    if len(spts) == 0 or m == 0:
+        return out
+    per = max(1, chunk // len(spts))
+    for s in range(0, m, per):
+        p = points[s:s + per] + offset * normals[s:s + per]
+        n = normals[s:s + per]
+        v = spts[None] - p[:, None]                      # (k, s, 3) point -> sample
+        d2 = np.einsum("kij,kij->ki", v, v)
+        dist = np.sqrt(d2)
+        w = v / dist[..., None]
+        cos_r = np.einsum("kij,kj->ki", w, n)
+        cos_e = -np.einsum("kij,ij->ki", w, snrm)
+        geo = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0)
+        live = geo > 0
+        if live.any():
+            kk, ii = np.nonzero(live)
+            blocked = intersector.occluded(p[kk], v[kk, ii], dist[kk, ii] * (1 - 1e-6) - offset)
+            geo[kk[blocked], ii[blocked]] = 0.0
+        out[s:s + per] = geo @ sw
+    return out
