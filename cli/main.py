@@ -51,6 +51,8 @@ def _solver_options(p):
     p.add_argument("--hemicube", type=int, help="hemicube resolution (pixels across the top face)")
     p.add_argument("--rays", type=int, help="rays per element and per sensor point")
     p.add_argument("--workers", type=int, help="processes for the form factors (default: cores)")
+    p.add_argument("--scheduler", help="split the hemicube rows over an existing Dask cluster "
+                   "(tcp://host:8786); each worker makes its own GL context")
     p.add_argument("--json", action="store_true", help="print the summary (report) as JSON on stdout")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
@@ -64,6 +66,26 @@ def _settings(args, scene):
 
 def _log(args):
     return None if args.quiet or args.json else (lambda msg: print(msg, file=sys.stderr))
+
+
+class _client:
+    """A dask Client for --scheduler, or None; closed on exit."""
+
+    def __init__(self, args):
+        self.address = getattr(args, "scheduler", None)
+        self.client = None
+
+    def __enter__(self):
+        if self.address:
+            from dask.distributed import Client
+
+            self.client = Client(self.address)
+        return self.client
+
+    def __exit__(self, *exc):
+        if self.client is not None:
+            self.client.close()
+        return False
 
 
 def _parse_dim(items, scene_path) -> dict:
@@ -90,8 +112,9 @@ def cmd_solve(args) -> int:
     scene = load_scene(args.scene)
     settings = _settings(args, scene)
     log = _log(args)
-    sol = solve_scene(scene, settings, workers=args.workers, progress=log is not None,
-                      use_cache=not args.no_cache, log=log)
+    with _client(args) as client:
+        sol = solve_scene(scene, settings, workers=args.workers, progress=log is not None,
+                          use_cache=not args.no_cache, log=log, client=client)
     sol.summary["scene_sha256"] = scene_digest(scene)
     write_solution(sol, args.out, t_start=t0)
     if args.json:
@@ -109,8 +132,9 @@ def cmd_analyze(args) -> int:
     scene = load_scene(args.scene)
     dim = _parse_dim(args.dim, args.scene)
     log = _log(args)
-    report = analyze_scene(scene, args.out, _settings(args, scene), dim=dim, workers=args.workers,
-                           progress=log is not None, log=log)
+    with _client(args) as client:
+        report = analyze_scene(scene, args.out, _settings(args, scene), dim=dim, workers=args.workers,
+                               progress=log is not None, log=log, client=client)
     if args.json:
         print(json.dumps(report, indent=2))
     elif log:

@@ -44,11 +44,12 @@ def _area(poly):
 
 def solve_scene(scene, settings: Settings | None = None, *, workers=None, progress=False,
                 use_cache: bool = True, cache_folder=None, gl=None, log=None,
-                dim: dict | None = None) -> Solution:
+                dim: dict | None = None, client=None) -> Solution:
     """Solve ``scene``; returns a Solution whose summary holds counts, timings and convergence.
 
     dim : extra dimming per luminaire name (what-if runs reuse the cached form factors and the
     cached direct light of each luminaire, which scale linearly).
+    client : a dask.distributed Client to split the hemicube rows over a cluster's workers.
     """
     settings = settings or scene_settings(scene)
     timer = Timer()
@@ -70,7 +71,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         cached = ff is not None
         if ff is None:
             ff = compute_form_factors(mesh, settings, backend=backend, workers=workers,
-                                      progress=progress, gl=gl)
+                                      progress=progress, gl=gl, client=client)
             if use_cache:
                 ff_cache.store(key, ff, cache_folder)
     say(f"form factors: {ff.backend} ({'cached' if cached else ff.renderer})")
@@ -212,7 +213,7 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,
-                  workers=None, progress=False, log=None, reuse: bool = True) -> dict:
+                  workers=None, progress=False, log=None, reuse: bool = True, client=None) -> dict:
     """What `radiosity analyze` does: solve (or reuse OUT's solution of the same scene and
     settings), evaluate the sensor grids, write the solution, grids and report. Returns the report."""
     from pathlib import Path
@@ -234,7 +235,8 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
             sol = None
     reused = sol is not None
     if sol is None:
-        sol = solve_scene(scene, settings, workers=workers, progress=progress, log=log, dim=dim)
+        sol = solve_scene(scene, settings, workers=workers, progress=progress, log=log, dim=dim,
+                          client=client)
         sol.summary["scene_sha256"] = digest
         if dim:
             sol.summary["dimmed"] = dim

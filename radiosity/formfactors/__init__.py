@@ -86,11 +86,12 @@ def probe_renderer() -> tuple[str | None, str | None]:
 
 
 def compute_form_factors(mesh, settings, *, backend: str | None = None, workers: int | None = None,
-                         progress: bool = False, gl: str | None = None) -> FormFactors:
+                         progress: bool = False, gl: str | None = None, client=None) -> FormFactors:
     """Form factors of every element of ``mesh`` to every patch.
 
     backend : "auto" | "hemicube" | "raycast" (default: settings.backend)
     workers : processes (default: the cores); gl : force a GL context kind ("egl", "osmesa")
+    client : a dask.distributed Client: hemicube rows are split over the cluster's workers
     """
     from scipy.sparse import csr_matrix
 
@@ -108,7 +109,7 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
         from .parallel import hemicube_rows
 
         indptr, indices, values, back, stats = hemicube_rows(mesh, settings.hemicube, workers=workers,
-                                                             progress=progress, gl=gl)
+                                                             progress=progress, gl=gl, client=client)
         renderer = stats.pop("renderer")
     elif backend == "raycast":
         from .raycast import raycast_rows

@@ -260,7 +260,8 @@ class HemicubeRenderer:
         self.far = 2.0 * diagonal + self.near
         # an atlas of about 3 megapixels: one readback per batch of hemicubes
         self.batch = batch or max(1, min(256, 3_000_000 // (3 * self.res * self.res)))
-        self.cols = max(1, min(self.batch, 8192 // (3 * self.res)))
+        # at most 4096 px wide: rasterizers lose sub-pixel precision in larger targets
+        self.cols = max(1, min(self.batch, 4096 // (3 * self.res)))
         self.rows = -(-self.batch // self.cols)
         self.weights = delta_form_factors(self.res)
         nt = len(self.tris)
@@ -329,6 +330,7 @@ class HemicubeRenderer:
         ctx, res, h = self.ctx, self.res, self.res // 2
         self.fbo.use()
         ctx.enable_only(ctx.DEPTH_TEST)
+        ctx.scissor = None  # clear the whole atlas (a scissor box also limits the clear)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         mvp_u, view_u = self.prog["mvp"], self.prog["view"]
         # viewport of each face inside a tile: top, +t, -t, +b, -b
@@ -357,6 +359,7 @@ class HemicubeRenderer:
                     mvp_u.write((proj @ view).T.astype(np.float32).tobytes())
                     x, y, w, hh = offsets[f]
                     ctx.viewport = (ox + x, oy + y, w, hh)
+                    ctx.scissor = (ox + x, oy + y, w, hh)
                     self.vao.render(vertices=count, first=first)
                 first += count
             self.triangles_drawn += total // 3

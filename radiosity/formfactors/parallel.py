@@ -43,20 +43,57 @@ def _release_worker():
         r.ctx.release()
 
 
-def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None):
-    """(indptr, indices, values, back, stats) of hemicube rows for every element of ``mesh``."""
+def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None, client=None):
+    """(indptr, indices, values, back, stats) of hemicube rows for every element of ``mesh``.
+
+    client : a dask.distributed Client: the rows are split over its workers instead (each worker
+    builds its own GL context once and keeps it for the chunks it is given)."""
     triangles, tri_patch = mesh.patch_triangles()
     args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl)
     return run_rows(_init_hemicube, _run_hemicube, args, mesh.elem_centroid, mesh.elem_normal,
-                    workers=workers, progress=progress, label="hemicubes")
+                    workers=workers, progress=progress, label="hemicubes", client=client)
 
 
-def run_rows(init, run, init_args, centroids, normals, *, workers, progress, label):
-    """Drive ``run(centroids_chunk, normals_chunk)`` over all rows, in-process or in a pool."""
+def _dask_rows(client, init, run, init_args, centroids, normals, bar):
+    import uuid
+
+    from dask.distributed import as_completed
+
+    n = len(centroids)
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    chunk = max(64, min(1024, n // (4 * n_workers) or 64))
+    starts = list(range(0, n, chunk))
+    token = uuid.uuid4().hex
+    shared = client.scatter(init_args, broadcast=True)
+    futures = {client.submit(_dask_task, token, init, run, shared, centroids[s:s + chunk],
+                             normals[s:s + chunk], pure=False): i for i, s in enumerate(starts)}
+    results = [None] * len(starts)
+    for fut in as_completed(futures):
+        results[futures[fut]] = fut.result()
+        if bar:
+            bar.update(len(results[futures[fut]][3]))
+    client.cancel(shared)
+    return results, n_workers
+
+
+def _dask_task(token, init, run, init_args, centroids, normals):
+    if _WORKER.get("token") != token:
+        _release_worker()
+        _WORKER.clear()
+        init(*init_args)
+        _WORKER["token"] = token
+    return run(centroids, normals)
+
+
+def run_rows(init, run, init_args, centroids, normals, *, workers, progress, label, client=None):
+    """Drive ``run(centroids_chunk, normals_chunk)`` over all rows: in-process, in a process
+    pool, or on a dask cluster (``client``)."""
     n = len(centroids)
     bar = _progress(n, label) if progress else None
     pieces = []
-    if workers <= 1 or n < MIN_PARALLEL_ELEMENTS:
+    if client is not None:
+        pieces, workers = _dask_rows(client, init, run, init_args, centroids, normals, bar)
+    elif workers <= 1 or n < MIN_PARALLEL_ELEMENTS:
         init(*init_args)
         try:
             step = 512
