@@ -165,12 +165,14 @@ def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int
 
 def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None = None) -> list:
     """Illuminance on every ``[[grids]]`` entry of ``scene`` from the solution ``sol``."""
-    from .lights import area_irradiance, emitter_samples, make_sources, point_irradiance
+    from .lights import (area_irradiance, emitter_samples, image_irradiance, make_sources,
+                         point_irradiance, scene_mirrors)
 
     if not scene.grids:
         return []
     rays = SceneRays(sol)
     sources = make_sources(scene, dim=dim)
+    mirrors = scene_mirrors(scene)
     samples = emitter_samples(sol.vertices, sol.elem_corners, sol.normal, sol.area, sol.surface_id,
                               sol.emittance, sol.hidden)
     out = []
@@ -179,7 +181,10 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         normals = np.tile(normal, (len(pts), 1))
         direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset)
         for src in sources:
-            direct += point_irradiance(src, pts, normals, rays.engine, rays.offset)[:, None] * src.scale
+            h = point_irradiance(src, pts, normals, rays.engine, rays.offset)
+            if mirrors:
+                h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset)
+            direct += h[:, None] * src.scale
         indirect = gather_indirect(pts, normals, sol, rays, n_rays)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
                               indirect=indirect, shape=shape, index=index, axes=axes,

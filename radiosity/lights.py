@@ -142,8 +142,9 @@ def element_points(mesh, per_side: int = 2):
     return pts.reshape(-1, 3), n * n
 
 
-def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2) -> np.ndarray:
-    """Direct irradiance of each source on each element, averaged over sample points.
+def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mirrors=()) -> np.ndarray:
+    """Direct irradiance of each source on each element, averaged over sample points, including
+    the light reflected once by planar ``mirrors`` (see `image_irradiance`).
 
     Returns (n_sources, ne) float64 lux, before each source's scale (dimming x colour).
     """
@@ -152,7 +153,10 @@ def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2) -> 
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
     out = np.zeros((len(sources), mesh.n_elements))
     for i, src in enumerate(sources):
-        h = point_irradiance(src, pts, normals, intersector, offset).reshape(-1, k).mean(axis=1)
+        h = point_irradiance(src, pts, normals, intersector, offset)
+        if mirrors:
+            h = h + image_irradiance(src, pts, normals, mirrors, intersector, offset)
+        h = h.reshape(-1, k).mean(axis=1)
         out[i] = np.where(hidden, 0.0, h)
     return out
 
@@ -216,4 +220,75 @@ def area_irradiance(points, normals, samples, intersector, offset: float, *, chu
             blocked = intersector.occluded(p[kk], v[kk, ii], dist[kk, ii] * (1 - 1e-6) - offset)
             geo[kk[blocked], ii[blocked]] = 0.0
         out[s:s + per] = geo @ sw
+    return out
+
+
+def scene_mirrors(scene) -> list:
+    """Planar mirrors of the scene for image sources: [(polygon (k, 3) m, unit normal, specular Y)]."""
+    from .scene import polygon_normal_area
+    from .specular import LUMINOUS, MIRROR, material_kinds
+
+    kind = material_kinds(scene.materials)[0]
+    out = []
+    for s in scene.surfaces:
+        for poly, mid in zip(s.polygons, s.material_ids):
+            if kind[mid] == MIRROR:
+                n, _ = polygon_normal_area(poly)
+                out.append((np.asarray(poly, float), n, float(scene.materials[mid].specular @ LUMINOUS)))
+    return out
+
+
+def _inside_polygon(x, poly, normal) -> np.ndarray:
+    """(m,) bool: points x (m, 3) in the polygon's plane lie inside it (crossing-number test)."""
+    a = int(np.argmax(np.abs(normal)))
+    keep = [i for i in range(3) if i != a]
+    p = poly[:, keep]
+    q = x[:, keep]
+    inside = np.zeros(len(x), dtype=bool)
+    k = len(p)
+    for i in range(k):
+        x0, y0 = p[i]
+        x1, y1 = p[(i + 1) % k]
+        cond = (y0 > q[:, 1]) != (y1 > q[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = x0 + (q[:, 1] - y0) * (x1 - x0) / (y1 - y0)
+        inside ^= cond & (q[:, 0] < xc)
+    return inside
+
+
+def image_irradiance(source: Source, points, normals, mirrors, intersector, offset: float) -> np.ndarray:
+    """Direct irradiance (m,) lux at points by way of one reflection in each planar mirror: the
+    image source behind the mirror, weighted by its specular reflectance, seen only through the
+    mirror's outline, both legs of the path shadowed (Wallace et al.'s virtual sources)."""
+    out = np.zeros(len(points))
+    for poly, n, s in mirrors:
+        d_l = (source.position - poly[0]) @ n
+        if d_l <= 0:
+            continue  # the luminaire is behind this mirror
+        image = source.position - 2.0 * d_l * n
+        d_p = (points - poly[0]) @ n
+        ok = d_p > 0
+        v = image - points
+        dist = np.linalg.norm(v, axis=1)
+        w = v / np.maximum(dist, 1e-300)[:, None]
+        cos_r = np.einsum("ij,ij->i", w, normals)
+        ok &= cos_r > 0
+        if not ok.any():
+            continue
+        t = d_p / (d_p + d_l)
+        x = points + t[:, None] * v
+        ok &= _inside_polygon(x, poly, n)
+        idx = np.nonzero(ok)[0]
+        if len(idx) == 0:
+            continue
+        xm = x[idx] + offset * n
+        start = points[idx] + offset * normals[idx]
+        leg1 = xm - start
+        blocked = intersector.occluded(start, leg1, np.linalg.norm(leg1, axis=1) - offset)
+        leg2 = source.position - xm
+        blocked |= intersector.occluded(xm, leg2, np.linalg.norm(leg2, axis=1) * (1 - 1e-7))
+        towards = (x[idx] - source.position)
+        towards /= np.linalg.norm(towards, axis=1)[:, None]
+        I = source.candela(towards)
+        out[idx] += np.where(blocked, 0.0, s * I * cos_r[idx] / dist[idx] ** 2)
     return out

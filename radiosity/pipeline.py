@@ -65,13 +65,18 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             from .formfactors import choose_backend, probe_renderer
 
             backend = choose_backend(probe_renderer()[0] if gl is None else gl)
-        key = ff_cache.cache_key(mesh, backend, settings)
+        spec = None
+        if any(m.is_specular for m in scene.materials):
+            from .specular import specular_patches
+
+            spec = specular_patches(scene.materials, mesh.patch_material)
+        key = ff_cache.cache_key(mesh, backend, settings, spec)
         if use_cache:
             ff = ff_cache.load(key, cache_folder)
         cached = ff is not None
         if ff is None:
             ff = compute_form_factors(mesh, settings, backend=backend, workers=workers,
-                                      progress=progress, gl=gl, client=client)
+                                      progress=progress, gl=gl, client=client, specular=spec)
             if use_cache:
                 ff_cache.store(key, ff, cache_folder)
     say(f"form factors: {ff.backend} ({'cached' if cached else ff.renderer})")
@@ -86,12 +91,12 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     sources = []
     direct_cached = []
     if scene.luminaires:
-        from .lights import make_sources
+        from .lights import make_sources, scene_mirrors
 
         with timer.stage("direct_light"):
             sources = make_sources(scene, dim=dim)
             per_source, direct_cached = _direct_per_source(mesh, sources, ff.hidden, use_cache,
-                                                           cache_folder)
+                                                           cache_folder, scene_mirrors(scene))
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
@@ -101,16 +106,31 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
         patch_visible = wsum > 0
         rho_p = rho_m[mesh.patch_material]
+        emit_p = emit_m[mesh.patch_material]
+        if spec is not None:
+            from .specular import primed_system
+
+            # mirrors' unknowns are B_d / (1 - s): see radiosity.specular
+            rho_p, emit_p = primed_system(rho_p, emit_p, spec)
         # first shot: the luminaires' direct light, reflected, is each patch's source term
         first = np.stack([np.bincount(mesh.elem_patch, weights=w * direct[:, c], minlength=mesh.n_patches)
                           for c in range(3)], axis=1) / np.maximum(wsum, 1e-300)[:, None]
-        emit_p = emit_m[mesh.patch_material] + rho_p * first
+        emit_p = emit_p + rho_p * first
         result = solve_patches(K, rho_p, emit_p, mesh.patch_area * patch_visible,
                                tolerance=settings.tolerance, method=settings.method,
                                max_sweeps=settings.max_sweeps)
         H, B = gather_elements(ff.matrix, result.B, rho_e, emit_e, visible, direct=direct)
         rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
-        balance = energy_balance(mesh.elem_area, emit_e, rho_e, H, B, rowsum, visible, direct=direct)
+        rho_kept = rho_e
+        if spec is not None:
+            from .specular import MIRROR, PANE, pane_fresnel
+
+            # light a mirror or pane passes on is not absorbed there
+            k = spec.kind[mesh.elem_patch]
+            R0, T0 = pane_fresnel(1.0, spec.ior[mesh.elem_patch], spec.transmittance[mesh.elem_patch])
+            passed = np.where(k == MIRROR, spec.specular[mesh.elem_patch], np.where(k == PANE, R0 + T0, 0.0))
+            rho_kept = np.minimum(rho_e + passed[:, None], 1.0)
+        balance = energy_balance(mesh.elem_area, emit_e, rho_kept, H, B, rowsum, visible, direct=direct)
         if sources:
             balance["luminaires_lm"] = float(sum(s.lumens * (s.scale @ LUMINOUS) for s in sources))
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
@@ -133,7 +153,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         "energy": balance,
         "luminaires": [{"name": s.name, "lumens": s.lumens, "scale": s.scale.tolist(),
                         "direct_cached": c} for s, c in zip(sources, direct_cached)],
-        "stages": {"ran": ["meshing", "form_factors"] + (["direct_light"] if sources else []) + ["solve"],
+        "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
+                   + (["direct_light"] if sources else []) + ["solve"],
                    "skipped": _skipped(scene)},
         "timings": timer.stages,
     }
@@ -144,7 +165,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                     patch_id=mesh.elem_patch, hidden=ff.hidden, summary=summary)
 
 
-def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder):
+def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=()):
     """Each luminaire's direct irradiance on the elements, (ne,) lux before dimming and colour,
     from the cache where the mesh and the luminaire's placement and photometry are unchanged."""
     import hashlib
@@ -152,6 +173,8 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder):
     from .lights import element_direct
 
     digest = ff_cache.mesh_digest(mesh)
+    if mirrors:
+        digest += ":mirrors:" + hashlib.sha256(repr([(p.tolist(), s) for p, _, s in mirrors]).encode()).hexdigest()
     out, cached, missing = [None] * len(sources), [False] * len(sources), []
     for i, src in enumerate(sources):
         key = hashlib.sha256(f"direct-v1:{digest}:{src.identity}".encode()).hexdigest()
@@ -164,7 +187,8 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder):
         from raytrace.intersect import Intersector
 
         engine = Intersector(mesh.patch_triangles()[0])
-        computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden)
+        computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden,
+                                  mirrors=mirrors)
         for (i, key), h in zip(missing, computed):
             out[i] = h
             if use_cache:
@@ -178,9 +202,6 @@ def _skipped(scene) -> dict:
         skipped["direct_light"] = "no luminaires in the scene"
     if not any(m.is_specular for m in scene.materials):
         skipped["specular_transfer"] = "no specular or transmitting material in the scene"
-    else:
-        skipped["specular_transfer"] = ("not in this version: specular and transmitted light is "
-                                        "treated as absorbed; only the diffuse part is solved")
     return skipped
 
 

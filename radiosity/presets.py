@@ -38,6 +38,8 @@ class Settings:
     hemicube : pixels across the full top face of a hemicube
     rays : rays per element for the raycast backend
     tolerance : target relative error of B (estimated bound, infinity norm)
+    specular_depth : specular bounces followed (mirror recursion, ray-tree depth)
+    specular_threshold : ray-tree branches below this weight of a primary ray are dropped
     backend : "auto" | "hemicube" | "raycast"
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
     """
@@ -51,11 +53,14 @@ class Settings:
     backend: str = "auto"
     method: str = "gauss-seidel"
     max_sweeps: int = 10_000
+    specular_depth: int = 4
+    specular_threshold: float = 1e-3
 
     def formfactor_key(self) -> dict:
         """The settings that change form factors (for the cache key)."""
         return {"max_patch_area": self.max_patch_area, "max_element_area": self.max_element_area,
-                "hemicube": self.hemicube, "rays": self.rays}
+                "hemicube": self.hemicube, "rays": self.rays, "specular_depth": self.specular_depth,
+                "specular_threshold": self.specular_threshold}
 
 
 def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overrides) -> Settings:
@@ -76,7 +81,8 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
             explicit[key] = solve[key] * area_scale
     if "max_patch_area" in explicit and "max_element_area" not in explicit:
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
-    for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps"):
+    for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",
+                "specular_depth", "specular_threshold"):
         if key in solve:
             explicit[key] = solve[key]
     explicit.update({k: v for k, v in overrides.items() if v is not None})

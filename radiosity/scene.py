@@ -75,6 +75,7 @@ class Surface:
     polygons: list
     material_ids: np.ndarray
     source: Path | None = None  # the mesh file, for mesh surfaces
+    motion: np.ndarray | None = None  # (3,) metres per unit shutter time (`motion = [dx, dy, dz]`)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,9 @@ class View:
     aperture: float
     focus_distance: float
     samples: int
+    shutter_open: float = 0.0  # `shutter = { open, close, function }`, in shutter time units
+    shutter_close: float = 1.0
+    shutter_function: str = "box"  # "box" | "gaussian"
 
 
 @dataclass(frozen=True)
@@ -296,15 +300,22 @@ def _read_materials(top: _Table) -> list:
     materials = []
     for name in raw:
         m = _Table(top.file, f"materials.{name}", table.raw(name))
-        rho = m.color("reflectance", 0.5, below=tolerances.MAX_REFLECTANCE)
         spec = m.color("specular", 0.0, maximum=1.0)
         trans = m.color("transmittance", 0.0, maximum=1.0)
+        # a plain surface defaults to a mid grey; a mirror or a pane to no diffuse part
+        default_rho = 0.0 if np.any(spec > 0) or np.any(trans > 0) else 0.5
+        rho = m.color("reflectance", default_rho, below=tolerances.MAX_REFLECTANCE)
         emit = m.color("emittance", 0.0)
         ior = m.number("ior", 1.5, minimum=1.0, maximum=5.0)
         rough = m.number("roughness", 0.0, minimum=0.0, maximum=1.0)
         total = rho + spec + trans
         if np.any(total > 1.0 + 1e-12):
             raise m.error(None, f"reflectance + specular + transmittance = {total.max():g} exceeds 1")
+        if np.any(trans > 0) and (np.any(rho > 0) or np.any(spec > 0)):
+            # a pane reflects by Fresnel's law from its ior; a diffuse or extra mirror part on
+            # top of that is not modelled
+            raise m.error("transmittance", "a transmitting material (glass) takes no reflectance "
+                          "or specular: its reflection follows from ior")
         m.finish()
         materials.append(Material(name=name, reflectance=rho, emittance=emit, specular=spec,
                                   transmittance=trans, ior=ior, roughness=rough))
@@ -331,6 +342,7 @@ def _read_surfaces(top: _Table, materials: list, scale: float, folder: Path) -> 
             raise t.error(None, "needs exactly one of mesh, box, polygon")
         kind = kinds[0]
         label = t.string("name", f"{kind}-{i}")
+        motion = t.vector("motion", default=[0.0, 0.0, 0.0]) * scale
         if kind == "box":
             polygons, ids = _box_surface(t, materials, scale)
         elif kind == "polygon":
@@ -343,7 +355,8 @@ def _read_surfaces(top: _Table, materials: list, scale: float, folder: Path) -> 
         t.finish()
         source = (folder / t.data["mesh"]).resolve() if kind == "mesh" else None
         surfaces.append(Surface(index=i, kind=kind, label=label, polygons=polygons,
-                                material_ids=np.asarray(ids, dtype=np.int64), source=source))
+                                material_ids=np.asarray(ids, dtype=np.int64), source=source,
+                                motion=motion))
     return surfaces
 
 
@@ -562,15 +575,24 @@ def _read_views(top: _Table, scale: float, up: np.ndarray) -> list:
         aperture = t.number("aperture", 0.0, minimum=0.0) * scale
         focus = t.number("focus_distance", float(np.linalg.norm(look - eye) / scale), minimum=0.0) * scale
         samples = t.number("samples", 16, minimum=1, integer=True)
+        shutter = _Table(t.file, t.sub("shutter"), t.raw("shutter", {}))
+        s_open = shutter.number("open", 0.0)
+        s_close = shutter.number("close", 1.0)
+        if s_close < s_open:
+            raise shutter.error("close", f"{s_close:g} is before open = {s_open:g}")
+        s_function = shutter.string("function", "box", choices=["box", "gaussian"])
+        shutter.finish()
         t.finish()
         out.append(View(name=name, eye=eye, look_at=look, up=vup, fov=fov, resolution=tuple(res),
-                        aperture=aperture, focus_distance=focus, samples=samples))
+                        aperture=aperture, focus_distance=focus, samples=samples,
+                        shutter_open=s_open, shutter_close=s_close, shutter_function=s_function))
     return out
 
 
 SOLVE_KEYS = {
     "preset": str, "max_patch_area": float, "max_element_area": float, "hemicube": int,
     "tolerance": float, "backend": str, "rays": int, "method": str, "max_sweeps": int,
+    "specular_depth": int, "specular_threshold": float,
 }
 
 

@@ -86,13 +86,18 @@ def probe_renderer() -> tuple[str | None, str | None]:
 
 
 def compute_form_factors(mesh, settings, *, backend: str | None = None, workers: int | None = None,
-                         progress: bool = False, gl: str | None = None, client=None) -> FormFactors:
+                         progress: bool = False, gl: str | None = None, client=None,
+                         specular=None) -> FormFactors:
     """Form factors of every element of ``mesh`` to every patch.
 
     backend : "auto" | "hemicube" | "raycast" (default: settings.backend)
     workers : processes (default: the cores); gl : force a GL context kind ("egl", "osmesa")
     client : a dask.distributed Client: hemicube rows are split over the cluster's workers
+    specular : radiosity.specular.SpecularPatches or None; with mirrors or panes the rows are
+        extended form factors (Wallace virtual mirrors in the hemicube, ray trees in raycast)
     """
+    if specular is not None and not specular.any:
+        specular = None
     from scipy.sparse import csr_matrix
 
     backend = backend or settings.backend
@@ -105,17 +110,25 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
         elif renderer is None and gl is None:
             raise BackendUnavailable("the hemicube backend needs an OpenGL context and none could be made")
     workers = workers or default_workers()
+    if backend == "hemicube" and specular is not None:
+        from .parallel import planar_mirrors
+
+        if planar_mirrors(mesh, specular) is None:
+            # panes and curved mirrors need ray trees: the hemicube renders planar mirrors only
+            backend = "raycast"
     if backend == "hemicube":
         from .parallel import hemicube_rows
 
-        indptr, indices, values, back, stats = hemicube_rows(mesh, settings.hemicube, workers=workers,
-                                                             progress=progress, gl=gl, client=client)
+        indptr, indices, values, back, stats = hemicube_rows(
+            mesh, settings.hemicube, workers=workers, progress=progress, gl=gl, client=client,
+            specular=specular, depth=settings.specular_depth)
         renderer = stats.pop("renderer")
     elif backend == "raycast":
         from .raycast import raycast_rows
 
-        indptr, indices, values, back, stats = raycast_rows(mesh, settings.rays, workers=workers,
-                                                            progress=progress)
+        indptr, indices, values, back, stats = raycast_rows(
+            mesh, settings.rays, workers=workers, progress=progress, specular=specular,
+            max_depth=settings.specular_depth, min_weight=settings.specular_threshold)
         renderer = stats.pop("renderer")
     else:
         raise ValueError(f"unknown form-factor backend {backend!r}")

@@ -24,11 +24,15 @@ def cache_dir() -> Path:
     return Path(os.environ.get("RADIOSITY_CACHE") or Path.home() / ".cache" / "radiosity")
 
 
-def cache_key(mesh, backend: str, settings) -> str:
-    """sha256 over the mesh arrays, the backend and the settings that change form factors."""
+def cache_key(mesh, backend: str, settings, specular=None) -> str:
+    """sha256 over the mesh arrays, the backend and the settings that change form factors (and,
+    with mirrors or panes, their specular properties: extended form factors depend on them)."""
     h = hashlib.sha256()
     h.update(json.dumps({"version": CACHE_VERSION, "backend": backend,
                          **settings.formfactor_key()}, sort_keys=True).encode())
+    if specular is not None and specular.any:
+        for arr in (specular.kind, specular.specular, specular.ior, specular.transmittance):
+            h.update(np.ascontiguousarray(arr).tobytes())
     for arr in (mesh.vertices, mesh.elem_corners, mesh.patch_corners, mesh.elem_patch):
         h.update(np.ascontiguousarray(arr).tobytes())
     return h.hexdigest()

@@ -41,14 +41,17 @@ _VERTEX = """
 #version 330
 uniform mat4 mvp;
 uniform mat4 view;
+uniform vec4 clip_plane;
 in vec3 in_pos;
 in uint in_id;
 flat out uint v_id;
 out float v_depth;
+out float v_clip;
 void main() {
     vec4 p = vec4(in_pos, 1.0);
     gl_Position = mvp * p;
     v_depth = -(view * p).z;
+    v_clip = dot(clip_plane, p);
     v_id = in_id;
 }
 """
@@ -56,14 +59,20 @@ void main() {
 _FRAGMENT = """
 #version 330
 uniform float inv_far;
+uniform bool flip;
 flat in uint v_id;
 in float v_depth;
+in float v_clip;
 out uint item;
 void main() {
+    // a virtual (mirrored) pass sees only what lies in front of its mirror
+    if (v_clip < 0.0) discard;
     // linear depth: float32 view depth is exact to ~1e-7 of the scene, where a perspective
     // depth buffer would z-fight between a ceiling and a panel 1 cm below it
     gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
-    item = gl_FrontFacing ? v_id + 1u : ((v_id + 1u) | 0x80000000u);
+    // a mirrored camera is left-handed: it sees front faces wound the other way
+    bool front = gl_FrontFacing != flip;
+    item = front ? v_id + 1u : ((v_id + 1u) | 0x80000000u);
 }
 """
 
@@ -241,6 +250,86 @@ def _accumulate(atlas, weights, n_tiles, cols, res, n_patches, scratch, touched,
         out_back[t] = back
 
 
+@njit(cache=True)
+def _accumulate_mirrors(atlases, weights, n_tiles, cols, res, n_patches, mirror_of_patch,
+                        mirror_s, child, scratch, touched, out_indices, out_values, out_counts,
+                        out_back):
+    """As `_accumulate`, following each pixel through the passes of virtual mirror worlds.
+
+    atlases : (n_pass, H, W) uint32, pass 0 the real world; mirror_of_patch : (np,) int64, the
+    planar mirror a patch belongs to or -1; mirror_s : (n_mirrors,) specular reflectance;
+    child : (n_pass, n_mirrors) int64, the pass seen through mirror m from pass b, or -1.
+    A pixel showing mirror m deposits (1 - s) of its weight on the mirror patch and passes s on
+    to the child pass (Wallace, Cohen and Greenberg 1987).
+    """
+    for t in range(n_tiles):
+        oy = (t // cols) * res
+        ox = (t % cols) * 3 * res
+        nt = 0
+        back = 0.0
+        for y in range(res):
+            for x in range(3 * res):
+                w = weights[y, x]
+                b = 0
+                while True:
+                    item = atlases[b, oy + y, ox + x]
+                    if item == 0:
+                        break
+                    if item & np.uint32(0x80000000):
+                        if b == 0:
+                            back += w
+                        break
+                    p = item - 1
+                    m = mirror_of_patch[p]
+                    keep = w
+                    nxt = -1
+                    if m >= 0:
+                        keep = w * (1.0 - mirror_s[m])
+                        nxt = child[b, m]
+                    if keep > 0.0:
+                        if scratch[p] == 0.0:
+                            touched[nt] = p
+                            nt += 1
+                        scratch[p] += keep
+                    if nxt < 0:
+                        break
+                    w = w * mirror_s[m]
+                    b = nxt
+        ids = np.sort(touched[:nt])
+        for k in range(nt):
+            p = ids[k]
+            out_indices[t, k] = p
+            out_values[t, k] = scratch[p]
+            scratch[p] = 0.0
+        out_counts[t] = nt
+        out_back[t] = back
+
+
+def mirror_passes(mirrors, depth, eps=0.0):
+    """The virtual worlds to render for planar ``mirrors`` [(point (3,), unit normal (3,)), ...]
+    up to ``depth`` reflections: a list of (parent pass, mirror, 4x4 reflection of the world,
+    clip plane (4,)), pass 0 being the real world, and the (n_pass, n_mirrors) child table.
+    The clip plane keeps what lies more than ``eps`` in front of the mirror (not the mirror)."""
+    passes = [(-1, -1, np.eye(4), np.array([0.0, 0.0, 0.0, 1.0]))]
+    level = [0]
+    for _ in range(depth):
+        nxt = []
+        for b in level:
+            for m, (p0, n) in enumerate(mirrors):
+                if passes[b][1] == m:
+                    continue  # a plane mirror cannot see itself
+                R = np.eye(4)
+                R[:3, :3] -= 2.0 * np.outer(n, n)
+                R[:3, 3] = 2.0 * (p0 @ n) * n
+                passes.append((b, m, R @ passes[b][2], np.concatenate([n, [-(p0 @ n) - eps]])))
+                nxt.append(len(passes) - 1)
+        level = nxt
+    child = -np.ones((len(passes), max(1, len(mirrors))), dtype=np.int64)
+    for i, (b, m, _, _) in enumerate(passes[1:], start=1):
+        child[b, m] = i
+    return passes, child
+
+
 class HemicubeRenderer:
     """Renders hemicubes of one scene's patches; holds the GL objects (call `release`).
 
@@ -249,7 +338,9 @@ class HemicubeRenderer:
     """
 
     def __init__(self, ctx, triangles, triangle_patch, n_patches, resolution, diagonal, *,
-                 batch: int | None = None):
+                 batch: int | None = None, mirrors=None, depth: int = 1):
+        """mirrors : None or (mirror_of_patch (np,) int64, [(point (3,) m, normal (3,),
+        specular)] per planar mirror): render virtual mirror worlds up to ``depth`` bounces."""
         self.ctx = ctx
         self.res = int(resolution)
         self.n_patches = int(n_patches)
@@ -284,6 +375,13 @@ class HemicubeRenderer:
         self._counts = np.zeros(5, dtype=np.int64)
         self._scratch = np.zeros(self.n_patches)
         self._touched = np.zeros(self.n_patches, dtype=np.int64)
+        self.mirror_of_patch = None
+        self.passes = [(-1, -1, np.eye(4), np.array([0.0, 0.0, 0.0, 1.0]))]
+        if mirrors is not None and len(mirrors[1]):
+            self.mirror_of_patch = np.asarray(mirrors[0], dtype=np.int64)
+            planes = [(np.asarray(p0, float) - self.center, np.asarray(n, float)) for p0, n, _ in mirrors[1]]
+            self.mirror_s = np.array([sv for _, _, sv in mirrors[1]], dtype=np.float64)
+            self.passes, self.child = mirror_passes(planes, depth, eps=self.offset)
         self.triangles_drawn = 0
         self.hemicubes = 0
         self._check("setup")
@@ -308,13 +406,24 @@ class HemicubeRenderer:
         out_v = np.zeros((self.batch, self.n_patches), dtype=np.float64)
         out_c = np.zeros(self.batch, dtype=np.int64)
         out_b = np.zeros(self.batch)
+        W, H = self.color.size
         for start in range(0, k, self.batch):
             stop = min(k, start + self.batch)
-            self._render_batch(eyes[start:stop], frames[start:stop])
-            raw = self.fbo.read(components=1, dtype="u4", viewport=(0, 0) + self.color.size)
-            atlas = np.frombuffer(raw, dtype=np.uint32).reshape(self.color.size[1], self.color.size[0])
-            _accumulate(atlas, self.weights, stop - start, self.cols, self.res, self.n_patches,
-                        self._scratch, self._touched, out_i, out_v, out_c, out_b)
+            atlases = np.zeros((len(self.passes), H, W), dtype=np.uint32)
+            for i, (_, _, R, plane) in enumerate(self.passes):
+                # a virtual world seen in a mirror: reflect the eye and the hemicube frames
+                e = eyes[start:stop] @ R[:3, :3].T + R[:3, 3]
+                f = frames[start:stop] @ R[:3, :3].T
+                self._render_batch(e, f, plane=plane, flip=bool(np.linalg.det(R[:3, :3]) < 0))
+                raw = self.fbo.read(components=1, dtype="u4", viewport=(0, 0, W, H))
+                atlases[i] = np.frombuffer(raw, dtype=np.uint32).reshape(H, W)
+            if len(self.passes) == 1:
+                _accumulate(atlases[0], self.weights, stop - start, self.cols, self.res,
+                            self.n_patches, self._scratch, self._touched, out_i, out_v, out_c, out_b)
+            else:
+                _accumulate_mirrors(atlases, self.weights, stop - start, self.cols, self.res,
+                                    self.n_patches, self.mirror_of_patch, self.mirror_s, self.child,
+                                    self._scratch, self._touched, out_i, out_v, out_c, out_b)
             for t in range(stop - start):
                 c = out_c[t]
                 indices.append(out_i[t, :c].astype(np.int32))
@@ -326,8 +435,10 @@ class HemicubeRenderer:
                 np.concatenate(indices) if indices else np.zeros(0, np.int32),
                 np.concatenate(values) if values else np.zeros(0, np.float32), back)
 
-    def _render_batch(self, eyes, frames):
+    def _render_batch(self, eyes, frames, *, plane, flip: bool):
         ctx, res, h = self.ctx, self.res, self.res // 2
+        self.prog["clip_plane"].value = tuple(float(x) for x in plane)
+        self.prog["flip"].value = flip
         self.fbo.use()
         ctx.enable_only(ctx.DEPTH_TEST)
         ctx.scissor = None  # clear the whole atlas (a scissor box also limits the clear)

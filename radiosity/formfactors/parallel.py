@@ -19,12 +19,13 @@ MIN_PARALLEL_ELEMENTS = 1500
 _WORKER = {}
 
 
-def _init_hemicube(triangles, tri_patch, n_patches, res, diagonal, gl):
+def _init_hemicube(triangles, tri_patch, n_patches, res, diagonal, gl, mirrors=None, depth=1):
     from .glcontext import create_context, renderer_name
     from .hemicube import HemicubeRenderer
 
     ctx, kind = create_context(gl)
-    _WORKER["renderer"] = HemicubeRenderer(ctx, triangles, tri_patch, n_patches, res, diagonal)
+    _WORKER["renderer"] = HemicubeRenderer(ctx, triangles, tri_patch, n_patches, res, diagonal,
+                                           mirrors=mirrors, depth=depth)
     _WORKER["name"] = f"{renderer_name(ctx)} via {kind}"
 
 
@@ -43,15 +44,44 @@ def _release_worker():
         r.ctx.release()
 
 
-def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None, client=None):
+def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None, client=None,
+                  specular=None, depth=1):
     """(indptr, indices, values, back, stats) of hemicube rows for every element of ``mesh``.
 
     client : a dask.distributed Client: the rows are split over its workers instead (each worker
-    builds its own GL context once and keeps it for the chunks it is given)."""
+    builds its own GL context once and keeps it for the chunks it is given).
+    specular : SpecularPatches with planar mirrors only (see `planar_mirrors`): Wallace's
+    virtual mirror worlds up to ``depth`` reflections."""
     triangles, tri_patch = mesh.patch_triangles()
-    args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl)
+    mirrors = planar_mirrors(mesh, specular) if specular is not None else None
+    args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl, mirrors, depth)
     return run_rows(_init_hemicube, _run_hemicube, args, mesh.elem_centroid, mesh.elem_normal,
                     workers=workers, progress=progress, label="hemicubes", client=client)
+
+
+#: more planar mirrors than this (a curved mirror as many facets) go to the ray trees instead
+MAX_PLANAR_MIRRORS = 8
+
+
+def planar_mirrors(mesh, specular):
+    """(mirror_of_patch (np,), [(point, normal, specular)]) grouping mirror patches by the
+    planar polygon they come from; None when the hemicube cannot take them (a pane, or more
+    than MAX_PLANAR_MIRRORS planes)."""
+    from ..specular import MIRROR, PANE
+
+    if np.any(specular.kind == PANE):
+        return None
+    polys = np.unique(mesh.patch_polygon[specular.kind == MIRROR])
+    if len(polys) > MAX_PLANAR_MIRRORS:
+        return None
+    of_patch = -np.ones(mesh.n_patches, dtype=np.int64)
+    planes = []
+    for m, poly in enumerate(polys):
+        sel = (mesh.patch_polygon == poly) & (specular.kind == MIRROR)
+        of_patch[sel] = m
+        first = np.nonzero(sel)[0][0]
+        planes.append((mesh.patch_centroid[first], mesh.patch_normal[first], float(specular.specular[first])))
+    return of_patch, planes
 
 
 def _dask_rows(client, init, run, init_args, centroids, normals, bar):
