@@ -108,11 +108,12 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
                    else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
     edges = np.array([[p[k], p[(k + 1) % len(p)]] for polys in per_surface for p, _ in polys
                       for k in range(len(p))])
-    min_imprint = math.sqrt(max_element_area)
+    min_imprint = 0.25 * math.sqrt(max_element_area)  # shorter edges (desk legs) are not cut in
+    contact = tolerances.CONTACT_DISTANCE * float(np.linalg.norm(np.ptp(edges.reshape(-1, 3), axis=0)))
     for surface, polygons in zip(scene.surfaces, per_surface):
         for poly, mid in polygons:
             if len(poly) == 4 and _is_parallelogram(poly):
-                cuts = _imprints(poly, edges, min_imprint)
+                cuts = _imprints(poly, edges, min_imprint, contact)
                 _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid,
                            polygon_index, cuts)
             else:
@@ -250,7 +251,7 @@ def _refine(breaks: np.ndarray, length: float, side: float):
     return np.array(params), np.array(owner, dtype=np.int64)
 
 
-def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float):
+def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: float = 0.0):
     """Where other surfaces touch a parallelogram: parameters (s cuts, t cuts) of the lines,
     parallel to its edges, along which an edge of another polygon lies in its plane (the
     footprint of a cabinet on the floor). Such lines become patch boundaries, so no patch lies
@@ -258,12 +259,13 @@ def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float):
     hidden-element detection of the form factors.
 
     edges : (m, 2, 3) float64, every polygon edge of the scene, metres
+    contact : metres; edges this close to the plane count as lying in it (a mounted panel)
     """
     o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
     n = np.cross(a, b)
     n /= np.linalg.norm(n)
     size = max(np.linalg.norm(a), np.linalg.norm(b))
-    tol = tolerances.PLANARITY * size
+    tol = max(tolerances.PLANARITY * size, contact)
     d = (edges - o) @ n
     inplane = np.all(np.abs(d) < tol, axis=1)
     e = edges[inplane] - o

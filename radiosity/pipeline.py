@@ -84,9 +84,6 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     mats = scene.materials
     rho_m = np.array([m.reflectance for m in mats])
     emit_m = np.array([m.emittance for m in mats])
-    visible = ~ff.hidden
-    rho_e = rho_m[mesh.elem_material]
-    emit_e = emit_m[mesh.elem_material]
     direct = np.zeros((mesh.n_elements, 3))
     sources = []
     direct_cached = []
@@ -101,38 +98,30 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
     with timer.stage("solve"):
-        K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, visible, mesh.n_patches)
-        w = mesh.elem_area * visible
-        wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
-        patch_visible = wsum > 0
-        rho_p = rho_m[mesh.patch_material]
-        emit_p = emit_m[mesh.patch_material]
-        if spec is not None:
-            from .specular import primed_system
+        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings)
+    refinement = None
+    hanging = np.zeros((0, 3), dtype=np.int64)
+    if settings.subdivision_threshold > 0:
+        with timer.stage("adaptive"):
+            mesh, ff, direct, result, H, B, hanging, refinement = _refine(
+                scene, mesh, ff, direct, result, B, settings, spec, sources, backend, workers,
+                gl, rho_m, emit_m, say)
+    visible = ~ff.hidden
+    rho_e = rho_m[mesh.elem_material]
+    emit_e = emit_m[mesh.elem_material]
+    rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
+    rho_kept = rho_e
+    if spec is not None:
+        from .specular import MIRROR, PANE, pane_fresnel
 
-            # mirrors' unknowns are B_d / (1 - s): see radiosity.specular
-            rho_p, emit_p = primed_system(rho_p, emit_p, spec)
-        # first shot: the luminaires' direct light, reflected, is each patch's source term
-        first = np.stack([np.bincount(mesh.elem_patch, weights=w * direct[:, c], minlength=mesh.n_patches)
-                          for c in range(3)], axis=1) / np.maximum(wsum, 1e-300)[:, None]
-        emit_p = emit_p + rho_p * first
-        result = solve_patches(K, rho_p, emit_p, mesh.patch_area * patch_visible,
-                               tolerance=settings.tolerance, method=settings.method,
-                               max_sweeps=settings.max_sweeps)
-        H, B = gather_elements(ff.matrix, result.B, rho_e, emit_e, visible, direct=direct)
-        rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
-        rho_kept = rho_e
-        if spec is not None:
-            from .specular import MIRROR, PANE, pane_fresnel
-
-            # light a mirror or pane passes on is not absorbed there
-            k = spec.kind[mesh.elem_patch]
-            R0, T0 = pane_fresnel(1.0, spec.ior[mesh.elem_patch], spec.transmittance[mesh.elem_patch])
-            passed = np.where(k == MIRROR, spec.specular[mesh.elem_patch], np.where(k == PANE, R0 + T0, 0.0))
-            rho_kept = np.minimum(rho_e + passed[:, None], 1.0)
-        balance = energy_balance(mesh.elem_area, emit_e, rho_kept, H, B, rowsum, visible, direct=direct)
-        if sources:
-            balance["luminaires_lm"] = float(sum(s.lumens * (s.scale @ LUMINOUS) for s in sources))
+        # light a mirror or pane passes on is not absorbed there
+        k = spec.kind[mesh.elem_patch]
+        R0, T0 = pane_fresnel(1.0, spec.ior[mesh.elem_patch], spec.transmittance[mesh.elem_patch])
+        passed = np.where(k == MIRROR, spec.specular[mesh.elem_patch], np.where(k == PANE, R0 + T0, 0.0))
+        rho_kept = np.minimum(rho_e + passed[:, None], 1.0)
+    balance = energy_balance(mesh.elem_area, emit_e, rho_kept, H, B, rowsum, visible, direct=direct)
+    if sources:
+        balance["luminaires_lm"] = float(sum(s.lumens * (s.scale @ LUMINOUS) for s in sources))
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
 
     summary = {
@@ -151,10 +140,12 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    "final_residual": result.residual, "error_estimate": result.error_bound,
                    "converged": result.converged, "tolerance": settings.tolerance},
         "energy": balance,
+        "adaptive": refinement,
         "luminaires": [{"name": s.name, "lumens": s.lumens, "scale": s.scale.tolist(),
                         "direct_cached": c} for s, c in zip(sources, direct_cached)],
         "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
-                   + (["direct_light"] if sources else []) + ["solve"],
+                   + (["direct_light"] if sources else []) + ["solve"]
+                   + (["adaptive"] if refinement is not None else []),
                    "skipped": _skipped(scene)},
         "timings": timer.stages,
     }
@@ -162,7 +153,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                     irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                     surface_id=mesh.elem_surface, material_id=mesh.elem_material,
-                    patch_id=mesh.elem_patch, hidden=ff.hidden, summary=summary)
+                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
 
 
 def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=()):
@@ -194,6 +185,99 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
             if use_cache:
                 ff_cache.store_array(key, h, cache_folder)
     return out, cached
+
+
+def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings):
+    """Patch system from the element rows, solved; returns (SolveResult, H (ne, 3), B (ne, 3))."""
+    visible = ~ff.hidden
+    K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, visible, mesh.n_patches)
+    w = mesh.elem_area * visible
+    wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
+    rho_p = rho_m[mesh.patch_material]
+    emit_p = emit_m[mesh.patch_material]
+    if spec is not None:
+        from .specular import primed_system
+
+        # mirrors' unknowns are B_d / (1 - s): see radiosity.specular
+        rho_p, emit_p = primed_system(rho_p, emit_p, spec)
+    # first shot: the luminaires' direct light, reflected, is each patch's source term
+    first = np.stack([np.bincount(mesh.elem_patch, weights=w * direct[:, c], minlength=mesh.n_patches)
+                      for c in range(3)], axis=1) / np.maximum(wsum, 1e-300)[:, None]
+    emit_p = emit_p + rho_p * first
+    result = solve_patches(K, rho_p, emit_p, mesh.patch_area * (wsum > 0),
+                           tolerance=settings.tolerance, method=settings.method,
+                           max_sweeps=settings.max_sweeps)
+    H, B = gather_elements(ff.matrix, result.B, rho_m[mesh.elem_material],
+                           emit_m[mesh.elem_material], visible, direct=direct)
+    return result, H, B
+
+
+def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend, workers, gl,
+            rho_m, emit_m, say):
+    """Adaptive substructuring rounds (radiosity.adaptive): split, new rows, re-solve."""
+    from dataclasses import replace
+
+    from scipy.sparse import vstack
+
+    from .adaptive import hanging_vertices, mark_for_split, refine_mesh
+    from .formfactors import FormFactors
+
+    depth = np.zeros(mesh.n_elements, dtype=np.int64)
+    midpoints = {}
+    start = mesh.n_elements
+    rounds = []
+    while True:
+        split = mark_for_split(mesh, B @ LUMINOUS, ff.hidden, depth,
+                               threshold=settings.subdivision_threshold,
+                               min_area=settings.min_element_area,
+                               max_depth=settings.max_subdivision_depth,
+                               budget=settings.max_elements - mesh.n_elements)
+        if not split.any():
+            break
+        new_mesh, parent = refine_mesh(mesh, split, midpoints)
+        new = parent >= 0
+        # refine_mesh keeps the old order (children in their parent's place), so the kept
+        # elements appear in the new mesh in increasing old index
+        kept_old = np.nonzero(~split)[0]
+        sub = replace(new_mesh, elem_corners=new_mesh.elem_corners[new], elem_area=new_mesh.elem_area[new],
+                      elem_centroid=new_mesh.elem_centroid[new], elem_normal=new_mesh.elem_normal[new],
+                      elem_patch=new_mesh.elem_patch[new])
+        ff_new = compute_form_factors(sub, settings, backend=backend, workers=workers, gl=gl,
+                                      specular=spec)
+        # rows in the new element order: kept rows from before, new ones just computed
+        order_rows = np.empty(new_mesh.n_elements, dtype=np.int64)
+        n_kept = len(kept_old)
+        order_rows[~new] = np.arange(n_kept)
+        order_rows[new] = n_kept + np.arange(int(new.sum()))
+        stacked = vstack([ff.matrix[kept_old], ff_new.matrix]).tocsr()
+        matrix = stacked[order_rows]
+        hidden = np.concatenate([ff.hidden[kept_old], ff_new.hidden])[order_rows]
+        back = np.concatenate([ff.back_fraction[kept_old], ff_new.back_fraction])[order_rows]
+        new_direct = np.zeros((int(new.sum()), 3))
+        if sources:
+            from .lights import scene_mirrors
+
+            per, _ = _direct_per_source(sub, sources, ff_new.hidden, False, None, scene_mirrors(scene))
+            for src, h in zip(sources, per):
+                new_direct += h[:, None] * src.scale[None, :]
+        direct = np.concatenate([direct[kept_old], new_direct])[order_rows]
+        child_depth = np.empty(new_mesh.n_elements, dtype=np.int64)
+        child_depth[~new] = depth[kept_old]
+        child_depth[new] = depth[parent[new]] + 1
+        depth = child_depth
+        ff = FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=ff.backend,
+                         renderer=ff.renderer, stats=ff.stats)
+        mesh = new_mesh
+        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings)
+        rounds.append({"split": int(split.sum()), "elements": mesh.n_elements,
+                       "sweeps": result.iterations})
+        say(f"adaptive: split {int(split.sum())} elements -> {mesh.n_elements}")
+    H = gather_elements(ff.matrix, result.B, rho_m[mesh.elem_material], emit_m[mesh.elem_material],
+                        ~ff.hidden, direct=direct)[0]
+    hanging = hanging_vertices(mesh.elem_corners, midpoints)
+    info = {"rounds": rounds, "elements_before": start, "elements_after": mesh.n_elements,
+            "hanging_vertices": int(len(hanging))}
+    return mesh, ff, direct, result, H, B, hanging, info
 
 
 def _skipped(scene) -> dict:

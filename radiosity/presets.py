@@ -11,6 +11,9 @@ mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the sc
 | fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      |
 | reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      |
 
+``fine`` also refines adaptively (subdivision_threshold 0.25, down to a sixteenth of an element,
+at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
+
 The figures behind these choices are in the README (benchmarks/presets.py).
 """
 
@@ -23,7 +26,8 @@ from .errors import InputError
 PRESETS = {
     "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3),
     "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4),
-    "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5),
+    "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
+                 subdivision_threshold=0.25),
     "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6),
 }
 BACKENDS = ("auto", "hemicube", "raycast")
@@ -40,6 +44,10 @@ class Settings:
     tolerance : target relative error of B (estimated bound, infinity norm)
     specular_depth : specular bounces followed (mirror recursion, ray-tree depth)
     specular_threshold : ray-tree branches below this weight of a primary ray are dropped
+    subdivision_threshold : adaptive substructuring splits elements whose luminance steps by
+        more than this (relative) to a neighbour; 0 = off
+    min_element_area : m2, no element is split below this; max_elements : the element budget
+    max_subdivision_depth : splits of one element at most
     backend : "auto" | "hemicube" | "raycast"
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
     """
@@ -55,6 +63,10 @@ class Settings:
     max_sweeps: int = 10_000
     specular_depth: int = 4
     specular_threshold: float = 1e-3
+    subdivision_threshold: float = 0.0
+    min_element_area: float = 0.0
+    max_elements: int = 0
+    max_subdivision_depth: int = 3
 
     def formfactor_key(self) -> dict:
         """The settings that change form factors (for the cache key)."""
@@ -73,16 +85,18 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
     p = PRESETS[name]
     patch = min(p["cap"], total_area / p["patches"])
     s = Settings(preset=name, max_patch_area=patch, max_element_area=patch / p["elements_per_patch"],
-                 hemicube=p["hemicube"], rays=p["rays"], tolerance=p["tolerance"])
+                 hemicube=p["hemicube"], rays=p["rays"], tolerance=p["tolerance"],
+                 subdivision_threshold=p.get("subdivision_threshold", 0.0))
     area_scale = unit_scale**2
     explicit = {}
-    for key in ("max_patch_area", "max_element_area"):
+    for key in ("max_patch_area", "max_element_area", "min_element_area"):
         if key in solve:
             explicit[key] = solve[key] * area_scale
     if "max_patch_area" in explicit and "max_element_area" not in explicit:
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
     for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",
-                "specular_depth", "specular_threshold"):
+                "specular_depth", "specular_threshold", "subdivision_threshold", "max_elements",
+                "max_subdivision_depth"):
         if key in solve:
             explicit[key] = solve[key]
     explicit.update({k: v for k, v in overrides.items() if v is not None})
@@ -97,4 +111,10 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         raise InputError(file, "solve.tolerance", f"{s.tolerance:g} must be below 1")
     if s.max_element_area > s.max_patch_area:
         s = replace(s, max_element_area=s.max_patch_area)
+    if s.subdivision_threshold > 0:
+        # adaptive defaults: split down to a sixteenth of an element, four times the elements
+        if s.min_element_area <= 0:
+            s = replace(s, min_element_area=s.max_element_area / 16)
+        if s.max_elements <= 0:
+            s = replace(s, max_elements=int(4 * total_area / s.max_element_area))
     return s

@@ -592,7 +592,8 @@ def _read_views(top: _Table, scale: float, up: np.ndarray) -> list:
 SOLVE_KEYS = {
     "preset": str, "max_patch_area": float, "max_element_area": float, "hemicube": int,
     "tolerance": float, "backend": str, "rays": int, "method": str, "max_sweeps": int,
-    "specular_depth": int, "specular_threshold": float,
+    "specular_depth": int, "specular_threshold": float, "subdivision_threshold": float,
+    "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
 }
 
 

@@ -29,6 +29,8 @@ class Solution:
     straight from luminaires; reflectance, emittance : (ne, 3)
     area : (ne,) m2; normal, centroid : (ne, 3); surface_id, material_id, patch_id : (ne,) int64
     hidden : (ne,) bool, enclosed elements (under furniture), excluded from the solve
+    hanging : (h, 3) int64 rows (vertex, a, b): T-vertices of adaptive refinement, whose vertex
+        values are interpolated along the unsplit edge a-b so the display has no seams
     summary : dict, what summary.json holds (counts, backend, timings, convergence, energy)
     """
 
@@ -46,11 +48,12 @@ class Solution:
     patch_id: np.ndarray
     hidden: np.ndarray
     direct: np.ndarray
+    hanging: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     summary: dict = field(default_factory=dict)
 
     ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
               "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",
-              "hidden")
+              "hidden", "hanging")
 
     @property
     def illuminance(self) -> np.ndarray:
@@ -77,6 +80,8 @@ class Solution:
             np.add.at(acc, idx[ok], flat[ok] * w[ok, None])
             np.add.at(wsum, idx[ok], w[ok])
         out = np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0)
+        for v, a, b in self.hanging:  # in creation order: a T-vertex may sit on a T-vertex's edge
+            out[v] = 0.5 * (out[a] + out[b])
         return out.reshape((len(self.vertices),) + values.shape[1:])
 
     def save(self, out_dir) -> None:

@@ -8,12 +8,19 @@ SURFACE_OFFSET = 1e-5
 #: near clipping plane of the hemicube (times the scene diagonal)
 HEMICUBE_NEAR = 2e-5
 #: an element whose hemicube or rays see at least this fraction of back faces is hidden (floor
-#: under a box standing on it, a ceiling behind a panel that touches it); a smaller back fraction
-#: is taken as the part of the element covered by a solid, and its row is renormalized
+#: under a box standing on it, a ceiling behind a panel that touches it)
 HIDDEN_BACKFACE_FRACTION = 0.5
+#: below this back-face fraction, back faces seen are cracks at T-junctions where two faces of a
+#: solid meet (a pixel or two of a hemicube): the row is renormalized; above it they are the
+#: black back of a one-sided surface, which absorbs
+CRACK_BACKFACE_FRACTION = 0.01
 #: an element whose row sums to less than this sees nothing at all (the bottom of a box standing
 #: on the floor looks out of the room): it is hidden too
 HIDDEN_EMPTY_ROW = 1e-6
+#: a polygon edge this close to another surface's plane (times the scene diagonal) imprints its
+#: line on that surface's mesh: furniture standing on a floor, a panel mounted 1 cm under a
+#: ceiling, a mirror on a wall
+CONTACT_DISTANCE = 2e-3
 #: polygons: a vertex further than this from the polygon's plane (times its diameter) is non-planar
 PLANARITY = 1e-4
 #: polygons with an area below this (times diameter squared) are degenerate

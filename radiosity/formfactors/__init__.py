@@ -41,17 +41,24 @@ class FormFactors:
 
 
 def classify_hidden(matrix, back):
-    """Hidden elements and the renormalized matrix.
+    """Hidden elements, and the matrix with their rows zeroed.
 
-    Back faces are the inside of solids: an element seeing mostly back faces lies under or
-    inside one (hidden, its row zeroed), one seeing a few is partly covered and its row is
-    divided by the uncovered fraction; an element that sees nothing at all is hidden too.
+    An element seeing mostly back faces lies under or inside a solid (the floor under a
+    cabinet), one that sees nothing at all looks out of the scene through a touching surface
+    (the cabinet's bottom): both are hidden. A few back faces seen from a visible element are the
+    black back of a one-sided surface and absorb what reaches them, unless they are so few that
+    they are a crack in a closed solid (below tolerances.CRACK_BACKFACE_FRACTION), which the row
+    is renormalized over. (The mesher cuts floors along the footprints of axis-aligned furniture,
+    so elements half under a solid are rare.)
     """
     from scipy.sparse import diags
 
     rows = np.asarray(matrix.sum(axis=1)).ravel()
     hidden = (back >= tolerances.HIDDEN_BACKFACE_FRACTION) | (rows < tolerances.HIDDEN_EMPTY_ROW)
-    scale = np.where(hidden, 0.0, 1.0 / np.maximum(1.0 - back, 1e-12))
+    # a pixel or two of back faces is a crack where two faces of a solid meet with different
+    # subdivisions (a T-junction): the solid is closed, so spread that bit over the row
+    crack = back < tolerances.CRACK_BACKFACE_FRACTION
+    scale = np.where(hidden, 0.0, np.where(crack, 1.0 / np.maximum(1.0 - back, 0.5), 1.0))
     matrix = (diags(scale.astype(np.float32)) @ matrix).tocsr()
     matrix.eliminate_zeros()
     return hidden, matrix

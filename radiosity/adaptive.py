@@ -1,0 +1,134 @@
+"""Adaptive substructuring (Cohen, Greenberg, Immel and Brock 1986).
+
+After a solve, elements whose luminance steps by more than ``threshold`` (relative) to an
+edge neighbour are split in four (quads at their centre, triangles at their edge midpoints),
+down to ``min_element_area`` and ``max_depth`` splits, within a budget of ``max_elements``.
+Only the rows of the new elements are computed; the patches, the unknowns of the solve, stay as
+they are, so each round costs a few new rows and one warm-started solve.
+
+Where a split element meets an unsplit one, the midpoint of their common edge is a T-vertex:
+`hanging_vertices` lists them so that vertex values there are interpolated along the unsplit
+edge, and the display mesh has no seam.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .mesh import Mesh, _corner_geometry
+
+
+def edge_neighbours(corners: np.ndarray):
+    """Pairs (i, j) of elements sharing an edge (both directions), from shared vertex indices."""
+    quad = corners[:, 3] >= 0
+    last = np.where(quad, corners[:, 3], corners[:, 2])
+    starts = [corners[:, 0], corners[:, 1], corners[:, 2], last]
+    ends = [corners[:, 1], corners[:, 2], last, corners[:, 0]]
+    keep = [np.ones(len(corners), bool)] * 2 + [quad, np.ones(len(corners), bool)]
+    lo = np.concatenate([np.minimum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
+    hi = np.concatenate([np.maximum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
+    owner = np.concatenate([np.nonzero(k)[0] for k in keep])
+    key = lo * (int(hi.max()) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    key, owner = key[order], owner[order]
+    same = np.nonzero(key[1:] == key[:-1])[0]
+    i, j = owner[same], owner[same + 1]
+    return np.concatenate([i, j]), np.concatenate([j, i])
+
+
+def _edges_of(c):
+    """The corner pairs (a, b) along an element's outline."""
+    n = 4 if c[3] >= 0 else 3
+    return [(c[k], c[(k + 1) % n]) for k in range(n)]
+
+
+def refine_mesh(mesh: Mesh, split: np.ndarray, midpoints: dict):
+    """Split the elements flagged in ``split`` (ne,) bool into four each.
+
+    midpoints : {(a, b) sorted vertex pair: vertex index} shared across calls, so neighbours
+    split later reuse the same midpoint vertex. Returns (new Mesh, parent of each element of the
+    new mesh (ne',) int64: -1 for an element kept as it was, else the split element's index).
+    """
+    extra = []
+    corners, parent, patch = [], [], []
+    for e in range(mesh.n_elements):
+        c = mesh.elem_corners[e]
+        if not split[e]:
+            corners.append(c)
+            parent.append(-1)
+            patch.append(mesh.elem_patch[e])
+            continue
+        if c[3] >= 0:
+            a, b, cc, d = (int(x) for x in c)
+            ab, bc, cd, da = (_mid(x, y, mesh, midpoints, extra) for x, y in ((a, b), (b, cc), (cc, d), (d, a)))
+            centre = _centre(c, mesh, extra)
+            kids = [[a, ab, centre, da], [ab, b, bc, centre], [centre, bc, cc, cd], [da, centre, cd, d]]
+        else:
+            a, b, cc = (int(x) for x in c[:3])
+            ab, bc, ca = (_mid(x, y, mesh, midpoints, extra) for x, y in ((a, b), (b, cc), (cc, a)))
+            kids = [[a, ab, ca, -1], [ab, b, bc, -1], [ca, bc, cc, -1], [ab, bc, ca, -1]]
+        for k in kids:
+            corners.append(np.array(k, dtype=np.int64))
+            parent.append(e)
+            patch.append(mesh.elem_patch[e])
+    vertices = np.concatenate([mesh.vertices] + ([np.array(extra)] if extra else []))
+    corners = np.array(corners, dtype=np.int64)
+    patch = np.array(patch, dtype=np.int64)
+    order = np.argsort(patch, kind="stable")  # keep elements grouped patch by patch
+    corners, patch, parent = corners[order], patch[order], np.array(parent, dtype=np.int64)[order]
+    centroid, normal, area = _corner_geometry(vertices, corners)
+    refined = replace(mesh, vertices=vertices, elem_corners=corners, elem_area=area,
+                      elem_centroid=centroid, elem_normal=normal, elem_patch=patch)
+    return refined, parent
+
+
+def _mid(a, b, mesh, midpoints, extra_store):
+    key = (int(min(a, b)), int(max(a, b)))
+    if key not in midpoints:
+        midpoints[key] = len(mesh.vertices) + len(extra_store)
+        extra_store.append(0.5 * (_vertex(a, mesh, extra_store) + _vertex(b, mesh, extra_store)))
+    return midpoints[key]
+
+
+def _centre(c, mesh, extra_store):
+    idx = len(mesh.vertices) + len(extra_store)
+    extra_store.append(np.mean([_vertex(v, mesh, extra_store) for v in c if v >= 0], axis=0))
+    return idx
+
+
+def _vertex(i, mesh, extra_store):
+    return mesh.vertices[i] if i < len(mesh.vertices) else extra_store[i - len(mesh.vertices)]
+
+
+def hanging_vertices(corners: np.ndarray, midpoints: dict) -> np.ndarray:
+    """(h, 3) int64 rows (vertex, a, b): midpoints that lie on an edge a-b some element still
+    has whole, in creation order (so a T-vertex on a T-vertex's edge resolves after it)."""
+    whole = set()
+    for c in corners:
+        for a, b in _edges_of(c):
+            whole.add((int(min(a, b)), int(max(a, b))))
+    rows = [(m, a, b) for (a, b), m in midpoints.items() if (a, b) in whole]
+    rows.sort()
+    return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
+def mark_for_split(mesh: Mesh, luminance: np.ndarray, hidden: np.ndarray, depth: np.ndarray, *,
+                   threshold: float, min_area: float, max_depth: int, budget: int) -> np.ndarray:
+    """Elements to split: a luminance step to an edge neighbour above ``threshold`` times the
+    larger of the two (and above 0.1 % of the scene's mean luminance, so the noise of dark
+    corners does not split), whose children stay above ``min_area``; the steepest first, as
+    many as ``budget`` new elements allow (each split adds three)."""
+    i, j = edge_neighbours(mesh.elem_corners)
+    L = luminance
+    floor = 1e-3 * float(np.mean(L[~hidden])) if np.any(~hidden) else 0.0
+    step = np.abs(L[i] - L[j])
+    rel = step / np.maximum(np.maximum(L[i], L[j]), floor + 1e-300)
+    steep = (rel > threshold) & (step > floor) & ~hidden[i] & ~hidden[j]
+    score = np.zeros(mesh.n_elements)
+    np.maximum.at(score, i[steep], rel[steep])
+    ok = (score > 0) & (mesh.elem_area / 4 >= min_area) & (depth < max_depth)
+    cand = np.nonzero(ok)[0]
+    cand = cand[np.argsort(-score[cand])]
+    return np.isin(np.arange(mesh.n_elements), cand[: max(0, budget // 3)])

@@ -1,0 +1,248 @@
+"""Render a solved scene's views: the thin adapter from Scene + Solution to `raytrace.render`.
+
+`render_views` is what ``radiosity render SCENE -o OUT [--view NAME] [--samples N]
+[--exposure X] [--direct solution|rays]`` runs: for each ``[[views]]`` entry (or the one named)
+it writes ``OUT/NAME.exr`` (float32 linear RGB, luminance in cd/m2 as Y) and ``OUT/NAME.png``
+(tone-mapped), both atomically.
+
+What the arrays hold (see `raytrace.render` for the integrator)
+---------------------------------------------------------------
+* Geometry: every element of the solution as one (triangle) or two (quadrilateral, corners
+  (0, 1, 2) and (0, 2, 3)) triangles, so a hit names its element and the element's corners.
+* Self-emission ``Le = E / pi`` per element; the diffuse radiance ``(B - E) / pi`` per element and
+  interpolated to the vertices (`Solution.vertex_values`: area-weighted, vertices shared within a
+  planar polygon, hidden elements left out).
+* ``direct="rays"`` (sharper shadows than the mesh): the renderer recomputes the direct
+  irradiance at every diffuse hit by shadow rays to the emitting elements and the luminaires, so
+  the solution must supply only the indirect part. The luminaires' direct irradiance is the
+  solve's first shot, stored in ``Solution.direct``; the emitting surfaces' direct irradiance is
+  not stored (their light travels through the form factors), so it is recomputed per element,
+  the area average over the element of the render's own shadow-ray estimator
+  (`raytrace.render.triangle_direct_irradiance`). With H_direct the sum of the two, the diffuse
+  radiance handed to the renderer becomes ``max(B - E - rho H_direct, 0) / pi``. The
+  light added back by the shadow rays at a hit, ``rho / pi * E_direct(x)``, is that subtracted
+  term evaluated at the point instead of averaged over the element: over an element the two
+  agree, so the direct light is counted once (the tests render both modes and compare).
+* Materials: ``reflectance`` (the diffuse part, read from the solution), ``specular``,
+  ``transmittance``, ``ior``, ``roughness`` per material. A transmitting surface that closes a
+  solid (a ``box``, a closed ``mesh``: `closed_surfaces`) is glass with refraction; any other
+  (a ``polygon``, an open mesh) is a thin pane, as `radiosity.specular` models panes.
+  The solve treats specular and transmitted light as absorbed (see `pipeline`), so a mirror's B is
+  its diffuse part only and the renderer adds the specular paths on top.
+* Motion: a surface's ``motion`` (metres per unit shutter time) displaces its elements by
+  ``motion * time`` over the view's shutter; the solution is the one at time 0.
+* Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
+  with the frames and scales of `radiosity.lights.make_sources`. In ``direct="solution"`` their
+  light is what the solution holds (point sources are not visible to camera or mirror rays).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+DIRECT_MODES = ("solution", "rays")
+#: stratified points per element triangle, and light samples per point, for H_direct
+DIRECT_POINTS = 16
+DIRECT_LIGHT_SAMPLES = 16
+
+
+def element_triangles(solution):
+    """Elements as triangles. Returns (triangles (nt, 3, 3) m, element (nt,) int64,
+    half (nt,) int8: 0 = corners (0, 1, 2), 1 = corners (0, 2, 3) of a quadrilateral)."""
+    corners = solution.elem_corners
+    quad = np.flatnonzero(corners[:, 3] >= 0)
+    idx = np.concatenate([corners[:, [0, 1, 2]], corners[quad][:, [0, 2, 3]]])
+    elem = np.concatenate([np.arange(len(corners)), quad]).astype(np.int64)
+    half = np.concatenate([np.zeros(len(corners), np.int8), np.ones(len(quad), np.int8)])
+    return solution.vertices[idx], elem, half
+
+
+def point_lights(scene) -> tuple:
+    """The scene's luminaires as `raytrace.render.PointLight`s, with the frames, photometry and
+    scale (dimming x colour) of `radiosity.lights.make_sources`, so the render's shadow rays see
+    the same luminaires as the solve's first shot."""
+    from raytrace.render import PointLight
+
+    if not scene.luminaires:
+        return ()
+    from .lights import make_sources
+
+    out = []
+    for src in make_sources(scene):
+        intensity = (src.photometry.intensity_dir if src.photometry is not None
+                     else float(src.intensity))
+        out.append(PointLight(position=np.asarray(src.position, float), frame=src.frame,
+                              intensity=intensity, color=np.asarray(src.scale, float)))
+    return tuple(out)
+
+
+def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
+    """The `raytrace.render.RenderScene` of a solved scene (see the module docstring).
+
+    direct : "solution" (the diffuse radiance is (B - E) / pi) or "rays" (it is the indirect part
+        max(B - E - rho H_direct, 0) / pi; the renderer adds the direct part by shadow rays)
+    """
+    from raytrace.render import RenderScene
+
+    if direct not in DIRECT_MODES:
+        raise InputError(None, "--direct", f"'{direct}' is not one of {', '.join(DIRECT_MODES)}")
+    mats = scene.materials
+    if len(solution.material_id) and int(solution.material_id.max()) >= len(mats):
+        raise InputError(scene.path, "materials", "the solution does not belong to this scene "
+                         "(it names more materials than the scene has); solve it again")
+    tri, elem, half = element_triangles(solution)
+    sid = solution.surface_id[elem]
+    kinds = np.array([s.kind for s in scene.surfaces])
+    if len(sid) and int(sid.max()) >= len(kinds):
+        raise InputError(scene.path, "surfaces", "the solution does not belong to this scene "
+                         "(it names more surfaces than the scene has); solve it again")
+    motion_s = np.array([np.zeros(3) if s.motion is None else np.asarray(s.motion, float)
+                         for s in scene.surfaces]).reshape(-1, 3)
+    hidden = np.asarray(solution.hidden, dtype=bool)
+    E = np.where(hidden[:, None], 0.0, np.asarray(solution.emittance, dtype=np.float64))
+    B = np.asarray(solution.radiosity, dtype=np.float64)
+    diffuse_e = np.maximum(B - E, 0.0)
+    common = dict(
+        triangles=tri, material=solution.material_id[elem], corners=solution.elem_corners[elem],
+        half=half, emitted=E[elem] / np.pi,
+        diffuse=np.array([m.reflectance for m in mats]), specular=np.array([m.specular for m in mats]),
+        transmittance=np.array([m.transmittance for m in mats]),
+        ior=np.array([m.ior for m in mats]), roughness=np.array([m.roughness for m in mats]),
+        thin=(~closed_surfaces(scene)[sid] if any(np.any(m.transmittance > 0) for m in mats)
+              else np.zeros(len(sid), bool)),
+        motion=motion_s[sid], point_lights=point_lights(scene))
+    if direct == "rays":
+        H = emitter_direct(solution, RenderScene(
+            vertex_radiance=np.zeros((len(solution.vertices), 3)),
+            element_radiance=np.zeros((len(tri), 3)), **{**common, "point_lights": ()}), elem, seed=seed)
+        lum = getattr(solution, "direct", None)
+        if lum is not None and len(scene.luminaires):
+            H = H + np.asarray(lum, dtype=np.float64)  # the luminaires' first shot, as solved
+        diffuse_e = np.maximum(B - E - solution.reflectance * H, 0.0)
+    vertex = solution.vertex_values(diffuse_e) / np.pi
+    return RenderScene(vertex_radiance=vertex, element_radiance=diffuse_e[elem] / np.pi, **common)
+
+
+def closed_surfaces(scene) -> np.ndarray:
+    """(n_surfaces,) bool: the surface's polygons close a solid (every edge shared by exactly two
+    polygons: a box, a closed mesh). Transmitting surfaces that are not closed are thin panes."""
+    out = np.zeros(len(scene.surfaces), dtype=bool)
+    for i, s in enumerate(scene.surfaces):
+        if s.kind == "box":
+            out[i] = True
+            continue
+        if s.kind != "mesh":
+            continue
+        pts = np.concatenate(s.polygons)
+        scale = max(float(np.ptp(pts, axis=0).max()), 1e-300)
+        edges = {}
+        for poly in s.polygons:
+            keys = [tuple(np.round(v / scale, 9)) for v in poly]
+            for a, b in zip(keys, keys[1:] + keys[:1]):
+                e = (a, b) if a < b else (b, a)
+                edges[e] = edges.get(e, 0) + 1
+        out[i] = bool(edges) and all(c == 2 for c in edges.values())
+    return out
+
+
+def emitter_direct(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
+    """(ne, 3) lux: the direct irradiance from the emitting elements, averaged over each element
+    (stratified points on its triangles, area-weighted), by the render's own estimator."""
+    from raytrace.render import triangle_direct_irradiance
+
+    tri = arrays.triangles
+    H_tri = triangle_direct_irradiance(arrays, points=DIRECT_POINTS,
+                                       light_samples=DIRECT_LIGHT_SAMPLES, seed=seed)
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    ne = len(solution.area)
+    H = np.zeros((ne, 3))
+    for c in range(3):
+        H[:, c] = np.bincount(elem, weights=H_tri[:, c] * area, minlength=ne)
+    H /= np.maximum(np.bincount(elem, weights=area, minlength=ne), 1e-300)[:, None]
+    H[np.asarray(solution.hidden, bool)] = 0.0
+    return H
+
+
+def camera_from_view(scene, view, index: int = 0):
+    """The `raytrace.camera.Camera` of a `scene.View`."""
+    from raytrace.camera import Camera
+
+    try:
+        return Camera(eye=view.eye, look_at=view.look_at, up=view.up, fov=view.fov,
+                      resolution=view.resolution, aperture=view.aperture,
+                      focus_distance=view.focus_distance,
+                      shutter_open=getattr(view, "shutter_open", 0.0),
+                      shutter_close=getattr(view, "shutter_close", 1.0),
+                      shutter_function=getattr(view, "shutter_function", "box"))
+    except ValueError as exc:
+        raise InputError(scene.path, f"views[{index}]", str(exc)) from None
+
+
+def select_views(scene, view: str | None = None) -> list:
+    """[(index, View)] to render: all, or the one named ``view``."""
+    if not scene.views:
+        raise InputError(scene.path, "views", "the scene has no [[views]] to render")
+    chosen = list(enumerate(scene.views))
+    if view is not None:
+        chosen = [(i, v) for i, v in chosen if v.name == view]
+        if not chosen:
+            names = ", ".join(v.name for v in scene.views)
+            raise InputError(scene.path, "views", f"no view named '{view}' (the scene has: {names})")
+    for i, v in chosen:
+        if not v.name or any(ch in v.name for ch in "/\\") or v.name in (".", ".."):
+            raise InputError(scene.path, f"views[{i}].name", f"'{v.name}' cannot be a file name")
+    return chosen
+
+
+def render_views(scene, solution, out_dir, *, view: str | None = None, samples: int | None = None,
+                 exposure: float | None = None, direct: str = "solution", interpolate: bool = True,
+                 max_depth: int | None = None, seed: int = 0, progress: bool = False,
+                 log=None) -> list[Path]:
+    """Render the scene's views and write ``OUT/NAME.exr`` and ``OUT/NAME.png`` for each.
+
+    Parameters
+    ----------
+    scene : Scene; solution : Solution of that scene
+    out_dir : folder for the images (created)
+    view : the ``[[views]]`` name to render (None: all)
+    samples : samples per pixel (None: each view's ``samples``, default 16)
+    exposure : PNG exposure, display units per cd/m2 (None: automatic); the EXR is unaffected
+    direct : "solution" (all diffuse light from the solution) or "rays" (direct light by shadow
+        rays, the solution's indirect part; see the module docstring on double counting)
+    interpolate : smooth (vertex-interpolated) radiosity, else each element's constant value
+    max_depth : specular path depth (None: `raytrace.render.DEFAULT_MAX_DEPTH`)
+    seed : random seed; progress : a progress bar; log : callable(str) for one line per view
+
+    Returns
+    -------
+    list of Path: [NAME.exr, NAME.png] per rendered view, in view order
+    """
+    from raytrace.image import write_images
+    from raytrace.render import DEFAULT_MAX_DEPTH, RenderSettings, render
+
+    if direct not in DIRECT_MODES:
+        raise InputError(None, "--direct", f"'{direct}' is not one of {', '.join(DIRECT_MODES)}")
+    if samples is not None and (isinstance(samples, bool) or int(samples) != samples or samples < 1):
+        raise InputError(None, "--samples", f"must be a positive integer, got {samples}")
+    if exposure is not None and not (np.isfinite(exposure) and exposure > 0):
+        raise InputError(None, "--exposure", f"must be a positive number, got {exposure}")
+    chosen = select_views(scene, view)
+    cameras = [(v, camera_from_view(scene, v, i)) for i, v in chosen]
+    arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
+    paths: list[Path] = []
+    for v, cam in cameras:
+        settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
+                                  interpolate=interpolate, seed=seed, progress=progress,
+                                  max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth))
+        result = render(arrays, cam, settings)
+        paths += write_images(out_dir, v.name, result.image, exposure=exposure)
+        if log:
+            st = result.stats
+            log(f"rendered {v.name}: {cam.width} x {cam.height}, {settings.samples} samples, "
+                f"{st['rays']['total'] / 1e6:.1f} M rays in {st['seconds']:.1f} s "
+                f"({st['mrays_per_s']:.1f} M rays/s)")
+    return paths
