@@ -38,7 +38,29 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--preset", choices=["draft", "balanced", "fine", "reference"])
     b.add_argument("-q", "--quiet", action="store_true")
 
-    e = sub.add_parser("export", help="write a solution's lit mesh to .vtp/.vtk/.vtu/.glb/.ply")
+    r = sub.add_parser("render", help="ray-trace the scene's views: OUT/NAME.exr (cd/m2) and OUT/NAME.png")
+    r.add_argument("scene", type=Path)
+    r.add_argument("-o", "--out", type=Path, required=True)
+    r.add_argument("--view", help="the [[views]] entry to render (default: all)")
+    r.add_argument("--samples", type=int, help="samples per pixel (default: the view's, 16)")
+    r.add_argument("--exposure", type=float, help="PNG exposure (default: automatic)")
+    r.add_argument("--direct", choices=["solution", "rays"], default="solution",
+                   help="direct light from the solution, or recomputed by shadow rays")
+    r.add_argument("--preset", choices=["draft", "balanced", "fine", "reference"])
+    r.add_argument("-q", "--quiet", action="store_true")
+
+    v = sub.add_parser("view", help="walk through a solution (window, screenshot or fly-through)")
+    v.add_argument("target", type=Path, help="a scene file (solved first) or a folder written by solve")
+    v.add_argument("--screenshot", type=Path, help="render off-screen to this PNG and exit")
+    v.add_argument("--view", help="camera: a [[views]] name")
+    v.add_argument("--path", help="fly through these views: V1,V2,...")
+    v.add_argument("--frames", type=int, default=48, help="frames of the fly-through")
+    v.add_argument("-o", "--out", type=Path, help="folder for the fly-through frames")
+    v.add_argument("--exposure", type=float)
+    v.add_argument("--false-color", action="store_true", help="false-colour luminance")
+    v.add_argument("-q", "--quiet", action="store_true")
+
+    e = sub.add_parser("export", help="write a solution's lit mesh to .vtp/.vtk/.vtu/.glb/.ply/.html")
     e.add_argument("solution", type=Path, help="a folder written by `radiosity solve`")
     e.add_argument("-o", "--out", type=Path, required=True)
     return p
@@ -156,12 +178,80 @@ def cmd_batch(args) -> int:
     return 0
 
 
+def _scene_and_solution(target: Path, *, preset=None, log=None):
+    """(scene, solution) for a scene file (solved, from the caches when it can) or an OUT folder."""
+    from radiosity.errors import InputError
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.scene import load_scene
+    from radiosity.solution import Solution
+
+    if target.is_dir():
+        sol = Solution.load(target)
+        scene_path = Path(sol.summary.get("scene", ""))
+        if not scene_path.is_file():
+            raise InputError(target / "summary.json", "scene", f"the scene file '{scene_path}' is gone")
+        return load_scene(scene_path), sol
+    scene = load_scene(target)
+    return scene, solve_scene(scene, scene_settings(scene, preset=preset), log=log)
+
+
+def cmd_render(args) -> int:
+    from radiosity.render import render_views
+
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    scene, sol = _scene_and_solution(args.scene, preset=args.preset, log=log)
+    paths = render_views(scene, sol, args.out, view=args.view, samples=args.samples,
+                         exposure=args.exposure, direct=args.direct, progress=log is not None,
+                         log=log)
+    if log:
+        log("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def cmd_view(args) -> int:
+    from radiosity import viewer
+    from radiosity.errors import InputError
+
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    scene, sol = _scene_and_solution(args.target, log=log)
+    views = {v.name: v for v in scene.views}
+
+    def pick(name):
+        if name not in views:
+            raise InputError(scene.path, "views", f"no view named '{name}' (have: {', '.join(views) or 'none'})")
+        return views[name]
+
+    view = pick(args.view) if args.view else None
+    if args.path:
+        if args.out is None:
+            raise InputError(None, "--path", "a fly-through needs -o DIR for its frames")
+        path = [pick(n.strip()) for n in args.path.split(",") if n.strip()]
+        frames = viewer.fly_through(sol, path, args.frames, args.out, exposure=args.exposure,
+                                    false_color=args.false_color)
+        if log:
+            why = viewer.video_support()
+            log(f"wrote {len(frames)} frames to {args.out}" + (f" (no MP4: {why})" if why else ", flythrough.mp4"))
+        return 0
+    if args.screenshot:
+        viewer.screenshot(sol, args.screenshot, view=view, exposure=args.exposure,
+                          false_color=args.false_color, up=scene.up)
+        return 0
+    viewer.open_viewer(sol, views=scene.views, exposure=args.exposure, false_color=args.false_color,
+                       up=scene.up)
+    return 0
+
+
 def cmd_export(args) -> int:
     from radiosity.export import export
     from radiosity.solution import Solution
 
     sol = Solution.load(args.solution)
-    export(sol, args.out)
+    if args.out.suffix.lower() == ".html":
+        from radiosity.viewer import export_html
+
+        export_html(sol, args.out)
+    else:
+        export(sol, args.out)
     return 0
 
 
@@ -171,7 +261,7 @@ def main(argv=None) -> int:
 
     try:
         return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
-                "export": cmd_export}[args.command](args)
+                "render": cmd_render, "view": cmd_view, "export": cmd_export}[args.command](args)
     except InputError as exc:
         print(f"radiosity: error: {exc.one_line()}", file=sys.stderr)
         return 2

@@ -20,8 +20,15 @@ import numpy as np
 from .mesh import Mesh, _corner_geometry
 
 
-def edge_neighbours(corners: np.ndarray):
-    """Pairs (i, j) of elements sharing an edge (both directions), from shared vertex indices."""
+def edge_neighbours(corners: np.ndarray, midpoints: dict | None = None):
+    """Pairs (i, j) of elements sharing an edge (both directions), from shared vertex indices.
+
+    With ``midpoints`` ({(a, b): m} of earlier splits), a child's half edge (a, m) or (m, b) also
+    meets the unsplit neighbour's whole edge (a, b) across the T-junction.
+    """
+    lift = {}
+    for (a, b), m in (midpoints or {}).items():
+        lift[m] = (a, b)
     quad = corners[:, 3] >= 0
     last = np.where(quad, corners[:, 3], corners[:, 2])
     starts = [corners[:, 0], corners[:, 1], corners[:, 2], last]
@@ -30,12 +37,32 @@ def edge_neighbours(corners: np.ndarray):
     lo = np.concatenate([np.minimum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
     hi = np.concatenate([np.maximum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
     owner = np.concatenate([np.nonzero(k)[0] for k in keep])
+    if lift:
+        extra_lo, extra_hi, extra_owner = [], [], []
+        for x, y, e in zip(lo.tolist(), hi.tolist(), owner.tolist()):
+            # climb from a half edge to the edge it was split from, as far as it goes
+            while True:
+                if x in lift and y in lift[x]:
+                    a, b = lift[x]
+                elif y in lift and x in lift[y]:
+                    a, b = lift[y]
+                else:
+                    break
+                x, y = min(a, b), max(a, b)
+                extra_lo.append(x)
+                extra_hi.append(y)
+                extra_owner.append(e)
+        if extra_lo:
+            lo = np.concatenate([lo, extra_lo])
+            hi = np.concatenate([hi, extra_hi])
+            owner = np.concatenate([owner, extra_owner])
     key = lo * (int(hi.max()) + 1) + hi
     order = np.argsort(key, kind="stable")
     key, owner = key[order], owner[order]
-    same = np.nonzero(key[1:] == key[:-1])[0]
+    same = np.nonzero((key[1:] == key[:-1]) & (owner[1:] != owner[:-1]))[0]
     i, j = owner[same], owner[same + 1]
-    return np.concatenate([i, j]), np.concatenate([j, i])
+    pairs = np.unique(np.stack([np.concatenate([i, j]), np.concatenate([j, i])], axis=1), axis=0)
+    return pairs[:, 0], pairs[:, 1]
 
 
 def _edges_of(c):
@@ -115,12 +142,13 @@ def hanging_vertices(corners: np.ndarray, midpoints: dict) -> np.ndarray:
 
 
 def mark_for_split(mesh: Mesh, luminance: np.ndarray, hidden: np.ndarray, depth: np.ndarray, *,
-                   threshold: float, min_area: float, max_depth: int, budget: int) -> np.ndarray:
+                   threshold: float, min_area: float, max_depth: int, budget: int,
+                   midpoints: dict | None = None) -> np.ndarray:
     """Elements to split: a luminance step to an edge neighbour above ``threshold`` times the
     larger of the two (and above 0.1 % of the scene's mean luminance, so the noise of dark
     corners does not split), whose children stay above ``min_area``; the steepest first, as
     many as ``budget`` new elements allow (each split adds three)."""
-    i, j = edge_neighbours(mesh.elem_corners)
+    i, j = edge_neighbours(mesh.elem_corners, midpoints)
     L = luminance
     floor = 1e-3 * float(np.mean(L[~hidden])) if np.any(~hidden) else 0.0
     step = np.abs(L[i] - L[j])

@@ -64,9 +64,11 @@ def illuminance_stats(values: np.ndarray) -> dict:
 
 
 class SceneRays:
-    """An Embree intersector over a solution's elements, mapping hits back to elements."""
+    """An Embree intersector over a solution's elements, mapping hits back to elements; with
+    mirrors or panes in the scene (``spec``: per-element kinds), shadow rays pass through panes
+    and gathers follow mirrors and panes."""
 
-    def __init__(self, sol: Solution):
+    def __init__(self, sol: Solution, spec=None):
         from raytrace.intersect import Intersector
 
         corners = sol.elem_corners
@@ -76,6 +78,19 @@ class SceneRays:
         self.engine = Intersector(sol.vertices[tris])
         self.diagonal = float(np.linalg.norm(np.ptp(sol.vertices, axis=0)))
         self.offset = tolerances.SURFACE_OFFSET * self.diagonal
+        self.spec = spec if spec is not None and spec.any else None
+        self.normals = sol.normal
+
+    def visibility(self):
+        """A shadow-ray visibility through panes (None when the scene has none)."""
+        from functools import partial
+
+        from .specular import PANE, transmission
+
+        if self.spec is None or not np.any(self.spec.kind == PANE):
+            return None
+        return partial(transmission, self.engine, self.tri_elem, self.normals, self.spec,
+                       offset=self.offset)
 
 
 def lattice_for(grid, sol: Solution, up: np.ndarray):
@@ -156,6 +171,22 @@ def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int
         t, b = frame_from_normal(nn)
         dirs = local[..., 0:1] * t[:, None] + local[..., 1:2] * b[:, None] + local[..., 2:3] * nn[:, None]
         origins = np.repeat(p + rays.offset * nn, n, axis=0)
+        if rays.spec is not None:
+            # through mirrors and panes: each branch reads what it lands on, weighted
+            from .specular import trace_tree
+
+            owner = np.repeat(np.arange(m), n)
+            r, e, w, _, mirrored = trace_tree(rays.engine, rays.tri_elem, rays.normals, rays.spec,
+                                              origins, dirs.reshape(-1, 3), owner, 1.0 / n,
+                                              rays.offset, 4, 1e-3, deposit="radiance",
+                                              reflections=True)
+            # an emitter seen in a mirror is not in the direct part (straight shadow rays, also
+            # through panes), so a reflected path reads its whole radiosity
+            seen = np.where(mirrored[:, None], sol.radiosity[e], reflected[e])
+            acc = np.zeros((m, 3))
+            np.add.at(acc, r, w[:, None] * seen)
+            out[s:s + per] = acc
+            continue
         hits = rays.engine.intersect(origins, dirs.reshape(-1, 3))
         elem = np.where(hits.hit & ~hits.backface, rays.tri_elem[np.maximum(hits.triangle, 0)], -1)
         val = np.where((elem >= 0)[:, None], reflected[np.maximum(elem, 0)], 0.0)
@@ -170,7 +201,13 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
 
     if not scene.grids:
         return []
-    rays = SceneRays(sol)
+    spec = None
+    if any(m.is_specular for m in scene.materials):
+        from .specular import specular_patches
+
+        spec = specular_patches(scene.materials, sol.material_id)  # per element here
+    rays = SceneRays(sol, spec)
+    visibility = rays.visibility()
     sources = make_sources(scene, dim=dim)
     mirrors = scene_mirrors(scene)
     samples = emitter_samples(sol.vertices, sol.elem_corners, sol.normal, sol.area, sol.surface_id,
@@ -179,11 +216,13 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     for grid in scene.grids:
         pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays)
         normals = np.tile(normal, (len(pts), 1))
-        direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset)
+        direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset,
+                                 visibility=visibility)
         for src in sources:
-            h = point_irradiance(src, pts, normals, rays.engine, rays.offset)
+            h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=visibility)
             if mirrors:
-                h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset)
+                h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset,
+                                         visibility=visibility)
             direct += h[:, None] * src.scale
         indirect = gather_indirect(pts, normals, sol, rays, n_rays)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,

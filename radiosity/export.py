@@ -15,7 +15,7 @@ import numpy as np
 from .errors import InputError
 from .solution import Solution, atomic_write
 
-FORMATS = (".vtp", ".vtk", ".vtu", ".glb", ".ply")
+FORMATS = (".vtp", ".vtk", ".vtu", ".glb", ".ply")  # and .html through radiosity.viewer
 
 
 def to_polydata(sol: Solution):

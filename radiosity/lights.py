@@ -94,9 +94,19 @@ def make_sources(scene, *, dim: dict | None = None) -> list[Source]:
     return out
 
 
-def point_irradiance(source: Source, points, normals, intersector, offset: float) -> np.ndarray:
+def _visible(intersector, visibility, origins, dirs, tmax) -> np.ndarray:
+    """(m,) fraction of light passing each shadow segment: ``visibility`` (see
+    radiosity.specular.transmission: panes let some through) or plain occlusion."""
+    if visibility is not None:
+        d = dirs / np.linalg.norm(dirs, axis=1)[:, None]
+        return visibility(origins, d, tmax)
+    return 1.0 - intersector.occluded(origins, dirs, tmax)
+
+
+def point_irradiance(source: Source, points, normals, intersector, offset: float, *,
+                     visibility=None) -> np.ndarray:
     """Direct irradiance (m,) lux from one source (before its scale) at points (m, 3) m with
-    unit normals (m, 3), shadowed by the scene."""
+    unit normals (m, 3), shadowed by the scene (through panes where ``visibility`` says)."""
     v = points - source.position
     d2 = np.einsum("ij,ij->i", v, v)
     d = np.sqrt(d2)
@@ -111,8 +121,8 @@ def point_irradiance(source: Source, points, normals, intersector, offset: float
     origins = points[idx] + offset * normals[idx]
     to_light = source.position - origins
     dist = np.linalg.norm(to_light, axis=1)
-    blocked = intersector.occluded(origins, to_light, dist * (1.0 - 1e-7) - offset)
-    out[idx] = np.where(blocked, 0.0, I * cos_r[idx] / d2[idx])
+    seen = _visible(intersector, visibility, origins, to_light, dist * (1.0 - 1e-7) - offset)
+    out[idx] = seen * I * cos_r[idx] / d2[idx]
     return out
 
 
@@ -142,10 +152,14 @@ def element_points(mesh, per_side: int = 2):
     return pts.reshape(-1, 3), n * n
 
 
-def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mirrors=()) -> np.ndarray:
+def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mirrors=(),
+                   visibility=None, skip=None) -> np.ndarray:
     """Direct irradiance of each source on each element, averaged over sample points, including
     the light reflected once by planar ``mirrors`` (see `image_irradiance`).
 
+    visibility : shadow rays through panes (radiosity.specular.transmission), or None
+    skip : (ne,) bool, elements that take no direct light (panes: what reaches a pane passes
+        through it, and is counted where it lands)
     Returns (n_sources, ne) float64 lux, before each source's scale (dimming x colour).
     """
     pts, k = element_points(mesh, per_side)
@@ -153,11 +167,12 @@ def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mir
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
     out = np.zeros((len(sources), mesh.n_elements))
     for i, src in enumerate(sources):
-        h = point_irradiance(src, pts, normals, intersector, offset)
+        h = point_irradiance(src, pts, normals, intersector, offset, visibility=visibility)
         if mirrors:
-            h = h + image_irradiance(src, pts, normals, mirrors, intersector, offset)
+            h = h + image_irradiance(src, pts, normals, mirrors, intersector, offset,
+                                     visibility=visibility)
         h = h.reshape(-1, k).mean(axis=1)
-        out[i] = np.where(hidden, 0.0, h)
+        out[i] = np.where(hidden | (skip if skip is not None else False), 0.0, h)
     return out
 
 
@@ -195,7 +210,8 @@ def emitter_samples(vertices, corners, normals, areas, surface_ids, emittance, h
     return pts, nrm, weights
 
 
-def area_irradiance(points, normals, samples, intersector, offset: float, *, chunk: int = 1 << 20):
+def area_irradiance(points, normals, samples, intersector, offset: float, *, chunk: int = 1 << 20,
+                    visibility=None):
     """Direct irradiance (m, 3) lux at sensor points from emitter samples (see emitter_samples):
     sum over samples of L dA cos_r cos_e / d^2, shadowed."""
     spts, snrm, sw = samples
@@ -217,8 +233,8 @@ def area_irradiance(points, normals, samples, intersector, offset: float, *, chu
         live = geo > 0
         if live.any():
             kk, ii = np.nonzero(live)
-            blocked = intersector.occluded(p[kk], v[kk, ii], dist[kk, ii] * (1 - 1e-6) - offset)
-            geo[kk[blocked], ii[blocked]] = 0.0
+            seen = _visible(intersector, visibility, p[kk], v[kk, ii], dist[kk, ii] * (1 - 1e-6) - offset)
+            geo[kk, ii] *= seen
         out[s:s + per] = geo @ sw
     return out
 
@@ -256,7 +272,8 @@ def _inside_polygon(x, poly, normal) -> np.ndarray:
     return inside
 
 
-def image_irradiance(source: Source, points, normals, mirrors, intersector, offset: float) -> np.ndarray:
+def image_irradiance(source: Source, points, normals, mirrors, intersector, offset: float, *,
+                     visibility=None) -> np.ndarray:
     """Direct irradiance (m,) lux at points by way of one reflection in each planar mirror: the
     image source behind the mirror, weighted by its specular reflectance, seen only through the
     mirror's outline, both legs of the path shadowed (Wallace et al.'s virtual sources)."""
@@ -284,11 +301,11 @@ def image_irradiance(source: Source, points, normals, mirrors, intersector, offs
         xm = x[idx] + offset * n
         start = points[idx] + offset * normals[idx]
         leg1 = xm - start
-        blocked = intersector.occluded(start, leg1, np.linalg.norm(leg1, axis=1) - offset)
+        seen = _visible(intersector, visibility, start, leg1, np.linalg.norm(leg1, axis=1) - offset)
         leg2 = source.position - xm
-        blocked |= intersector.occluded(xm, leg2, np.linalg.norm(leg2, axis=1) * (1 - 1e-7))
+        seen = seen * _visible(intersector, visibility, xm, leg2, np.linalg.norm(leg2, axis=1) * (1 - 1e-7))
         towards = (x[idx] - source.position)
         towards /= np.linalg.norm(towards, axis=1)[:, None]
         I = source.candela(towards)
-        out[idx] += np.where(blocked, 0.0, s * I * cos_r[idx] / dist[idx] ** 2)
+        out[idx] += seen * s * I * cos_r[idx] / dist[idx] ** 2
     return out

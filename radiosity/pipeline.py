@@ -93,7 +93,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         with timer.stage("direct_light"):
             sources = make_sources(scene, dim=dim)
             per_source, direct_cached = _direct_per_source(mesh, sources, ff.hidden, use_cache,
-                                                           cache_folder, scene_mirrors(scene))
+                                                           cache_folder, scene_mirrors(scene), spec)
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
@@ -126,7 +126,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
 
     summary = {
         "tool": f"radiosity {__version__}",
-        "scene": str(scene.path),
+        "scene": str(scene.path.resolve()),
         "name": scene.name,
         "counts": {"surfaces": len(scene.surfaces), "patches": mesh.n_patches,
                    "elements": mesh.n_elements, "hidden_elements": int(ff.hidden.sum()),
@@ -156,14 +156,17 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                     patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
 
 
-def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=()):
+def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(), spec=None):
     """Each luminaire's direct irradiance on the elements, (ne,) lux before dimming and colour,
     from the cache where the mesh and the luminaire's placement and photometry are unchanged."""
     import hashlib
 
     from .lights import element_direct
+    from .specular import PANE
 
     digest = ff_cache.mesh_digest(mesh)
+    if spec is not None and np.any(spec.kind == PANE):
+        digest += ":panes:" + hashlib.sha256(np.concatenate([spec.kind, spec.ior, spec.transmittance]).tobytes()).hexdigest()
     if mirrors:
         digest += ":mirrors:" + hashlib.sha256(repr([(p.tolist(), s) for p, _, s in mirrors]).encode()).hexdigest()
     out, cached, missing = [None] * len(sources), [False] * len(sources), []
@@ -177,9 +180,20 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
     if missing:
         from raytrace.intersect import Intersector
 
-        engine = Intersector(mesh.patch_triangles()[0])
+        triangles, tri_patch = mesh.patch_triangles()
+        engine = Intersector(triangles)
+        visibility, skip = None, None
+        if spec is not None and np.any(spec.kind == PANE):
+            from functools import partial
+
+            from . import tolerances
+            from .specular import transmission
+
+            visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, spec,
+                                 offset=tolerances.SURFACE_OFFSET * mesh.diagonal)
+            skip = spec.kind[mesh.elem_patch] == PANE
         computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden,
-                                  mirrors=mirrors)
+                                  mirrors=mirrors, visibility=visibility, skip=skip)
         for (i, key), h in zip(missing, computed):
             out[i] = h
             if use_cache:
@@ -231,7 +245,8 @@ def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend
                                threshold=settings.subdivision_threshold,
                                min_area=settings.min_element_area,
                                max_depth=settings.max_subdivision_depth,
-                               budget=settings.max_elements - mesh.n_elements)
+                               budget=settings.max_elements - mesh.n_elements,
+                               midpoints=midpoints)
         if not split.any():
             break
         new_mesh, parent = refine_mesh(mesh, split, midpoints)
@@ -257,7 +272,7 @@ def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend
         if sources:
             from .lights import scene_mirrors
 
-            per, _ = _direct_per_source(sub, sources, ff_new.hidden, False, None, scene_mirrors(scene))
+            per, _ = _direct_per_source(sub, sources, ff_new.hidden, False, None, scene_mirrors(scene), spec)
             for src, h in zip(sources, per):
                 new_direct += h[:, None] * src.scale[None, :]
         direct = np.concatenate([direct[kept_old], new_direct])[order_rows]

@@ -14,15 +14,19 @@ What the arrays hold (see `raytrace.render` for the integrator)
   planar polygon, hidden elements left out).
 * ``direct="rays"`` (sharper shadows than the mesh): the renderer recomputes the direct
   irradiance at every diffuse hit by shadow rays to the emitting elements and the luminaires, so
-  the solution must supply only the indirect part. The luminaires' direct irradiance is the
-  solve's first shot, stored in ``Solution.direct``; the emitting surfaces' direct irradiance is
-  not stored (their light travels through the form factors), so it is recomputed per element,
-  the area average over the element of the render's own shadow-ray estimator
-  (`raytrace.render.triangle_direct_irradiance`). With H_direct the sum of the two, the diffuse
-  radiance handed to the renderer becomes ``max(B - E - rho H_direct, 0) / pi``. The
-  light added back by the shadow rays at a hit, ``rho / pi * E_direct(x)``, is that subtracted
-  term evaluated at the point instead of averaged over the element: over an element the two
-  agree, so the direct light is counted once (the tests render both modes and compare).
+  the solution must supply only the indirect part. The solution does not store the direct
+  irradiance of its emitting surfaces separately (their light travels through the form
+  factors), and its stored ``direct`` (the luminaires' first shot) may include light by way of
+  mirrors (image sources), which shadow rays do not follow. So H_direct -- the straight direct
+  irradiance from the emitting elements and the luminaires, exactly what the shadow rays add
+  back -- is recomputed per element as the area average of the render's own estimator
+  (`raytrace.render.triangle_direct_irradiance`), and the diffuse radiance handed to the
+  renderer becomes ``max(B - E - rho H_direct, 0) / pi``. The light added back at a hit,
+  ``rho / pi * E_direct(x)``, is the subtracted term evaluated at the point instead of averaged
+  over the element: over an element the two agree, so the direct light is counted once (the
+  tests render both modes and compare). Light that reaches a surface by way of a mirror or
+  through a pane stays in the solution's part (shadow rays stop at mirrors and panes, in the
+  estimate of H_direct as in the render).
 * Materials: ``reflectance`` (the diffuse part, read from the solution), ``specular``,
   ``transmittance``, ``ior``, ``roughness`` per material. A transmitting surface that closes a
   solid (a ``box``, a closed ``mesh``: `closed_surfaces`) is glass with refraction; any other
@@ -116,12 +120,9 @@ def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
               else np.zeros(len(sid), bool)),
         motion=motion_s[sid], point_lights=point_lights(scene))
     if direct == "rays":
-        H = emitter_direct(solution, RenderScene(
+        H = direct_irradiance(solution, RenderScene(
             vertex_radiance=np.zeros((len(solution.vertices), 3)),
-            element_radiance=np.zeros((len(tri), 3)), **{**common, "point_lights": ()}), elem, seed=seed)
-        lum = getattr(solution, "direct", None)
-        if lum is not None and len(scene.luminaires):
-            H = H + np.asarray(lum, dtype=np.float64)  # the luminaires' first shot, as solved
+            element_radiance=np.zeros((len(tri), 3)), **common), elem, seed=seed)
         diffuse_e = np.maximum(B - E - solution.reflectance * H, 0.0)
     vertex = solution.vertex_values(diffuse_e) / np.pi
     return RenderScene(vertex_radiance=vertex, element_radiance=diffuse_e[elem] / np.pi, **common)
@@ -149,9 +150,10 @@ def closed_surfaces(scene) -> np.ndarray:
     return out
 
 
-def emitter_direct(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
-    """(ne, 3) lux: the direct irradiance from the emitting elements, averaged over each element
-    (stratified points on its triangles, area-weighted), by the render's own estimator."""
+def direct_irradiance(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
+    """(ne, 3) lux: the straight direct irradiance from the emitting elements and the point
+    luminaires of ``arrays``, averaged over each element (stratified points on its triangles,
+    area-weighted), by the render's own shadow-ray estimator."""
     from raytrace.render import triangle_direct_irradiance
 
     tri = arrays.triangles

@@ -13,8 +13,9 @@ from radiosity.mesh import build_mesh
 from radiosity.pipeline import scene_settings
 from radiosity.scene import load_scene
 
-#: largest difference of one form-factor entry between two splittings of the same rows
-SPLIT_TOLERANCE = 2e-3
+#: largest difference of one form-factor entry between two splittings of the same rows: about
+#: ten pixels of a 64-pixel hemicube's top face (3e-4 each) flipping along a near patch's edge
+SPLIT_TOLERANCE = 5e-3
 
 
 @pytest.fixture(scope="module")

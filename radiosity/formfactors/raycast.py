@@ -93,72 +93,6 @@ def _count(patch_of_ray, back, n_rays, n_elems, n_patches, scratch, touched,
     return nnz
 
 
-def _ray_tree(engine, tri_patch, mesh, spec, origins, dirs, elem_of_ray, n_rays, offset,
-              max_depth, min_weight):
-    """Follow rays through mirrors and panes (Sillion's ray trees), returning the weighted
-    arrivals (elem, patch, weight) of every branch and the primary rays' back-face hits.
-
-    A branch ending on a diffuse patch deposits its weight; on a mirror it deposits (1 - s) of
-    it and goes on reflected with s; through a pane it splits into a reflected branch (R_slab)
-    and a transmitted one (T_slab), straight on. Branches stop below ``min_weight`` or past
-    ``max_depth`` specular bounces.
-    """
-    from ..specular import MIRROR, PANE, pane_fresnel
-
-    w = np.full(len(origins), 1.0 / n_rays)
-    arrivals_e, arrivals_p, arrivals_w = [], [], []
-    back_e = []
-    depth = 0
-    o, d, owner = origins, dirs, elem_of_ray
-    while len(o):
-        hits = engine.intersect(o, d)
-        hit = hits.triangle >= 0
-        patch = np.where(hit, tri_patch[np.maximum(hits.triangle, 0)], -1)
-        kind = np.where(hit, spec.kind[np.maximum(patch, 0)], -1)
-        solid_back = hit & hits.backface & (kind != PANE)
-        if depth == 0:
-            back_e.append(owner[solid_back])
-        # deposits on diffuse surfaces and the received part at mirrors
-        recv = np.where(kind == MIRROR, 1.0 - spec.specular[np.maximum(patch, 0)], 1.0)
-        dep = hit & ~solid_back & (kind != PANE)
-        arrivals_e.append(owner[dep])
-        arrivals_p.append(patch[dep])
-        arrivals_w.append((w * recv)[dep])
-        if depth >= max_depth:
-            break
-        depth += 1
-        n = mesh.patch_normal[np.maximum(patch, 0)]
-        x = o + hits.t[:, None] * d
-        cos = np.einsum("ij,ij->i", d, n)
-        refl = d - 2.0 * cos[:, None] * n
-        side = -np.sign(cos)[:, None]  # the side of the surface the ray came from
-        new_o, new_d, new_w, new_e = [], [], [], []
-        mir = hit & ~solid_back & (kind == MIRROR)
-        if mir.any():
-            new_o.append(x[mir] + offset * side[mir] * n[mir])
-            new_d.append(refl[mir])
-            new_w.append(w[mir] * spec.specular[patch[mir]])
-            new_e.append(owner[mir])
-        pane = hit & (kind == PANE)
-        if pane.any():
-            R, T = pane_fresnel(np.abs(cos[pane]), spec.ior[patch[pane]], spec.transmittance[patch[pane]])
-            new_o.append(x[pane] + offset * side[pane] * n[pane])
-            new_d.append(refl[pane])
-            new_w.append(w[pane] * R)
-            new_e.append(owner[pane])
-            new_o.append(x[pane] - offset * side[pane] * n[pane])
-            new_d.append(d[pane])
-            new_w.append(w[pane] * T)
-            new_e.append(owner[pane])
-        if not new_o:
-            break
-        o, d, w, owner = (np.concatenate(a) for a in (new_o, new_d, new_w, new_e))
-        keep = w * n_rays >= min_weight
-        o, d, w, owner = o[keep], d[keep], w[keep], owner[keep]
-    return (np.concatenate(arrivals_e), np.concatenate(arrivals_p), np.concatenate(arrivals_w),
-            np.concatenate(back_e) if back_e else np.zeros(0, np.int64))
-
-
 def raycast_rows(mesh, n_rays, *, workers=1, progress=False, seed=0, specular=None,
                  max_depth=8, min_weight=1e-3):
     """(indptr, indices, values, back, stats) of ray-cast rows for every element of ``mesh``.
@@ -193,8 +127,11 @@ def raycast_rows(mesh, n_rays, *, workers=1, progress=False, seed=0, specular=No
         if specular is not None and specular.any:
             t0 = time.perf_counter()
             owner = np.repeat(np.arange(k), n_rays)
-            ae, ap, aw, be = _ray_tree(engine, tri_patch, mesh, specular, origins, dirs, owner,
-                                       n_rays, offset, max_depth, min_weight)
+            from ..specular import trace_tree
+
+            ae, ap, aw, be = trace_tree(engine, tri_patch, mesh.patch_normal, specular, origins,
+                                        dirs, owner, 1.0 / n_rays, offset, max_depth, min_weight,
+                                        deposit="received")
             t_trace += time.perf_counter() - t0
             key = ae * npatch + ap
             uniq, inv = np.unique(key, return_inverse=True)

@@ -1,0 +1,251 @@
+"""The thin-lens camera and the shutter of the ray-tracing pass.
+
+Image coordinates: pixel (x, y) with x to the right and y down; the continuous position
+``(x + 0.5, y + 0.5)`` is the centre of pixel (x, y), the image spans ``[0, W) x [0, H)``.
+The field of view is horizontal. World lengths are metres.
+
+Thin lens (Cook, Porter and Carpenter 1984; Potmesil and Chakravarty 1981): a primary ray starts
+at a point of the lens disk (radius ``aperture`` around the eye, in the plane spanned by the
+camera's right and up vectors) and passes through the point its image position maps to on the
+focal plane, the plane perpendicular to the view axis at ``focus_distance``. Points on the focal
+plane are sharp; a point at depth ``d`` (along the view axis) is spread over a disk whose radius,
+measured on the focal plane, is ``aperture * |d - f| / d`` (the circle of confusion projected to
+the focal plane; in pixels divide by `Camera.pixel_size_at` ``(f)``). ``aperture = 0`` is a
+pinhole.
+
+Shutter: a sample's time is drawn from the shutter function over ``[open, close]``: ``box``
+(uniform) or ``gaussian`` (a normal centred on the interval with sigma = width / 6, truncated to
+the interval). A moving surface is displaced by ``motion * time`` (see `raytrace.render`).
+
+This module never imports `radiosity`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+SHUTTER_FUNCTIONS = ("box", "gaussian")
+#: the gaussian shutter's sigma is the interval width divided by this (so +-3 sigma fills it)
+GAUSSIAN_SHUTTER_SIGMAS = 6.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _disk(u1, u2):  # pragma: no cover - compiled
+    """Shirley-Chiu concentric map of one point of [0, 1)^2 onto the unit disk."""
+    a = 2.0 * u1 - 1.0
+    b = 2.0 * u2 - 1.0
+    if a == 0.0 and b == 0.0:
+        return 0.0, 0.0
+    if abs(a) > abs(b):
+        r = a
+        phi = 0.25 * np.pi * (b / a)
+    else:
+        r = b
+        phi = 0.5 * np.pi - 0.25 * np.pi * (a / b)
+    return r * np.cos(phi), r * np.sin(phi)
+
+
+def concentric_disk(u: np.ndarray) -> np.ndarray:
+    """Shirley-Chiu concentric map of the unit square onto the unit disk (area preserving).
+
+    u : (m, 2) float64 in [0, 1)^2. Returns (m, 2) float64 points with x^2 + y^2 <= 1.
+    """
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    out = np.empty((len(u), 2))
+    _disk_many(u, out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _disk_many(u, out):  # pragma: no cover - compiled
+    for i in range(u.shape[0]):
+        out[i, 0], out[i, 1] = _disk(u[i, 0], u[i, 1])
+
+
+@numba.njit(cache=True, nogil=True)
+def camera_ray(params, x, y, lu, lv):  # pragma: no cover - compiled
+    """One primary ray. params : (18,) float64 from `Camera.params`; (x, y) the image position in
+    pixels; (lu, lv) the lens sample. Returns ox, oy, oz, dx, dy, dz (unit direction)."""
+    # params: eye 0:3, forward 3:6, right 6:9, up 9:12, tx, ty, width, height, aperture, focus
+    sx = (2.0 * x / params[14] - 1.0) * params[12]
+    sy = (1.0 - 2.0 * y / params[15]) * params[13]
+    dx = params[3] + sx * params[6] + sy * params[9]
+    dy = params[4] + sx * params[7] + sy * params[10]
+    dz = params[5] + sx * params[8] + sy * params[11]
+    ox, oy, oz = params[0], params[1], params[2]
+    if params[16] > 0.0 and params[17] > 0.0:
+        a, b = _disk(lu, lv)
+        a *= params[16]
+        b *= params[16]
+        lx = a * params[6] + b * params[9]
+        ly = a * params[7] + b * params[10]
+        lz = a * params[8] + b * params[11]
+        f = params[17]
+        dx, dy, dz = f * dx - lx, f * dy - ly, f * dz - lz  # focal-plane point minus lens point
+        ox, oy, oz = ox + lx, oy + ly, oz + lz
+    ln = np.sqrt(dx * dx + dy * dy + dz * dz)
+    return ox, oy, oz, dx / ln, dy / ln, dz / ln
+
+
+@numba.njit(cache=True, nogil=True)
+def _rays_kernel(params, xy, lens, o, d):  # pragma: no cover - compiled
+    for i in range(xy.shape[0]):
+        o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2] = camera_ray(
+            params, xy[i, 0], xy[i, 1], lens[i, 0], lens[i, 1])
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A thin-lens perspective camera with a shutter.
+
+    eye, look_at, up : (3,) float64, metres (up need not be perpendicular to the view)
+    fov : float, degrees, horizontal field of view (0 < fov < 180)
+    resolution : (width, height) pixels
+    aperture : float, metres, lens radius (0 = pinhole)
+    focus_distance : float, metres along the view axis to the sharp plane (<= 0: pinhole)
+    shutter_open, shutter_close : float, the shutter interval (scene time units; surfaces move by
+        ``motion * time``), open <= close
+    shutter_function : "box" | "gaussian"
+    """
+
+    eye: np.ndarray
+    look_at: np.ndarray
+    up: np.ndarray
+    fov: float
+    resolution: tuple
+    aperture: float = 0.0
+    focus_distance: float = 1.0
+    shutter_open: float = 0.0
+    shutter_close: float = 1.0
+    shutter_function: str = "box"
+
+    def __post_init__(self):
+        eye = np.asarray(self.eye, dtype=np.float64)
+        look = np.asarray(self.look_at, dtype=np.float64)
+        up = np.asarray(self.up, dtype=np.float64)
+        forward = look - eye
+        if not np.linalg.norm(forward) > 0:
+            raise ValueError("look_at must differ from eye")
+        forward = forward / np.linalg.norm(forward)
+        right = np.cross(forward, up)
+        if not np.linalg.norm(right) > 1e-12:
+            raise ValueError("up must not be parallel to the view direction")
+        right /= np.linalg.norm(right)
+        w, h = (int(v) for v in self.resolution)
+        if w < 1 or h < 1:
+            raise ValueError(f"resolution must be positive, got {self.resolution}")
+        if not 0.0 < self.fov < 180.0:
+            raise ValueError(f"fov must lie in (0, 180) degrees, got {self.fov}")
+        if self.shutter_close < self.shutter_open:
+            raise ValueError("shutter_close must not precede shutter_open")
+        if self.shutter_function not in SHUTTER_FUNCTIONS:
+            raise ValueError(f"shutter_function must be one of {SHUTTER_FUNCTIONS}")
+        object.__setattr__(self, "eye", eye)
+        object.__setattr__(self, "look_at", look)
+        object.__setattr__(self, "up", up)
+        object.__setattr__(self, "resolution", (w, h))
+        object.__setattr__(self, "_forward", forward)
+        object.__setattr__(self, "_right", right)
+        object.__setattr__(self, "_true_up", np.cross(right, forward))
+
+    # -----------------------------------------------------------------------------------------
+
+    @property
+    def width(self) -> int:
+        return self.resolution[0]
+
+    @property
+    def height(self) -> int:
+        return self.resolution[1]
+
+    @property
+    def forward(self) -> np.ndarray:
+        """(3,) unit view direction."""
+        return self._forward
+
+    @property
+    def right(self) -> np.ndarray:
+        """(3,) unit vector to the image's +x."""
+        return self._right
+
+    @property
+    def true_up(self) -> np.ndarray:
+        """(3,) unit vector to the image's -y (up on screen), perpendicular to the view."""
+        return self._true_up
+
+    @property
+    def tan_half_fov(self) -> tuple[float, float]:
+        """(horizontal, vertical) tangents of the half field of view."""
+        tx = float(np.tan(np.radians(self.fov) / 2.0))
+        return tx, tx * self.height / self.width
+
+    def pixel_size_at(self, depth: float) -> float:
+        """Metres covered by one pixel on the plane perpendicular to the view at ``depth`` m."""
+        return 2.0 * depth * self.tan_half_fov[0] / self.width
+
+    @property
+    def is_pinhole(self) -> bool:
+        return not (self.aperture > 0.0 and self.focus_distance > 0.0)
+
+    # -----------------------------------------------------------------------------------------
+
+    def rays(self, pixel_xy: np.ndarray, lens_u: np.ndarray | None = None):
+        """Primary rays through continuous image positions.
+
+        Parameters
+        ----------
+        pixel_xy : (m, 2) float64, image positions in pixels (x right, y down)
+        lens_u : (m, 2) float64 in [0, 1)^2, lens samples (ignored for a pinhole)
+
+        Returns
+        -------
+        origins : (m, 3) float64, metres (on the lens)
+        directions : (m, 3) float64, unit
+        """
+        xy = np.ascontiguousarray(pixel_xy, dtype=np.float64).reshape(-1, 2)
+        lens = (np.full((len(xy), 2), 0.5) if lens_u is None
+                else np.ascontiguousarray(lens_u, dtype=np.float64).reshape(-1, 2))
+        params = self.params if lens_u is not None else self.params * np.r_[np.ones(16), 0.0, 0.0]
+        o = np.empty((len(xy), 3))
+        d = np.empty((len(xy), 3))
+        _rays_kernel(params, xy, lens, o, d)
+        return o, d
+
+    @property
+    def params(self) -> np.ndarray:
+        """(18,) float64 for `camera_ray`: eye, forward, right, up, tan half fov x and y, width,
+        height, aperture, focus distance (the last two 0 for a pinhole)."""
+        tx, ty = self.tan_half_fov
+        lens = (0.0, 0.0) if self.is_pinhole else (float(self.aperture), float(self.focus_distance))
+        return np.concatenate([self.eye, self._forward, self._right, self._true_up,
+                               [tx, ty, float(self.width), float(self.height), *lens]])
+
+    def shutter_times(self, u: np.ndarray) -> np.ndarray:
+        """Sample times from the shutter function. u : (m,) float64 in [0, 1). Returns (m,)."""
+        return shutter_times(u, self.shutter_open, self.shutter_close, self.shutter_function)
+
+
+def shutter_times(u, open_, close, function="box") -> np.ndarray:
+    """Times over ``[open_, close]`` distributed by the shutter function, by inversion of its CDF
+    (so stratified u give stratified times).
+
+    u : (m,) float64 in [0, 1); function : "box" (uniform) or "gaussian" (normal, mean the middle
+    of the interval, sigma = width / 6, truncated to the interval). Returns (m,) float64.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    width = close - open_
+    if width <= 0:
+        return np.full(u.shape, float(open_))
+    if function == "box":
+        return open_ + width * u
+    if function == "gaussian":
+        from scipy.special import ndtr, ndtri
+
+        k = GAUSSIAN_SHUTTER_SIGMAS / 2.0
+        lo, hi = ndtr(-k), ndtr(k)
+        z = ndtri(lo + u * (hi - lo))
+        return np.clip(0.5 * (open_ + close) + z * width / GAUSSIAN_SHUTTER_SIGMAS, open_, close)
+    raise ValueError(f"unknown shutter function '{function}' (use one of {SHUTTER_FUNCTIONS})")

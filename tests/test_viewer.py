@@ -1,0 +1,289 @@
+"""The walkthrough, rendered off-screen (Mesa llvmpipe through EGL in CI, no display): a
+screenshot of the Cornell box is not blank, its left wall is red and its right wall green, the
+pixel at an element's centroid is that element's luminance through the tone curve; false colour
+changes the image; a fly-through writes the frames asked for; the interactive controls act; HTML
+export writes a page or says what it needs."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from radiosity import viewer
+from radiosity.errors import InputError
+from radiosity.export import display_colors
+
+CORNELL = ROOT / "sample_rooms" / "cornell_box" / "scene.toml"
+
+#: a screenshot is "not blank" when its pixel values spread at least this much (0..255 codes)
+MIN_PIXEL_STD = 20.0
+#: how much redder (greener) than the other channels the red (green) wall's strip must be
+WALL_MARGIN = 40.0
+#: the pixel at an element's centroid is the Gouraud interpolation of the tone-mapped colours of
+#: its corners (VTK interpolates the 8-bit sRGB codes); it may differ from that by this many codes
+#: (rounding, and the gradient over the half pixel between the centroid and the pixel centre)
+PIXEL_CODES = 2
+#: averaged over a wall, the luminance decoded from those pixels is that of the wall's elements
+#: within this fraction (the vertex averaging smooths the noisy draft solution, keeping its mean)
+WALL_LUMINANCE_REL = 0.15
+
+
+def _gl_available() -> bool:
+    """One off-screen render in a child process: a machine with no GL context at all crashes VTK
+    rather than raising, which must not take the test session with it."""
+    code = ("import pyvista as pv\n"
+            "from radiosity.viewer import _offscreen_context\n"
+            "with _offscreen_context(True):\n"
+            "    pl = pv.Plotter(off_screen=True, window_size=[16, 16])\n"
+            "pl.add_mesh(pv.Sphere())\n"
+            "assert pl.screenshot(return_img=True).shape[:2] == (16, 16)\n")
+    try:
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, cwd=ROOT,
+                              timeout=120).returncode == 0
+    except subprocess.TimeoutExpired:
+        return False
+
+
+@pytest.fixture(scope="module")
+def cornell(tmp_path_factory):
+    if not _gl_available():
+        pytest.skip("no OpenGL context for off-screen VTK rendering")
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.scene import load_scene
+
+    mp = pytest.MonkeyPatch()
+    mp.setenv("RADIOSITY_CACHE", str(tmp_path_factory.mktemp("cache")))
+    try:
+        scene = load_scene(CORNELL)
+        sol = solve_scene(scene, scene_settings(scene, preset="draft"), workers=1)
+    finally:
+        mp.undo()
+    return scene, sol
+
+
+def _read(path) -> np.ndarray:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+@pytest.fixture(scope="module")
+def camera_shot(cornell, tmp_path_factory):
+    scene, sol = cornell
+    path = viewer.screenshot(sol, tmp_path_factory.mktemp("shots") / "camera.png", view=scene.views[0])
+    return path, _read(path)
+
+
+def _closer(view):
+    """A second view: a step into the box, looking a little left and down."""
+    return dataclasses.replace(view, name="closer", eye=view.eye + np.array([0.0, 0.0, 0.45]),
+                               look_at=view.look_at + np.array([0.05, -0.05, 0.0]))
+
+
+def test_tone_map_is_the_export_colours(cornell):
+    _, sol = cornell
+    linear = sol.vertex_values(sol.radiosity) / np.pi
+    auto = viewer.auto_exposure(sol)
+    assert np.array_equal(viewer.tone_map(linear, auto), display_colors(sol)[:, :3])
+    assert np.array_equal(viewer.tone_map(linear, 0.01), display_colors(sol, 0.01)[:, :3])
+    # reinhard compresses highlights: never brighter than the clip curve at the same exposure
+    compressed = viewer.tone_map(linear, auto, "reinhard").astype(int)
+    assert np.all(compressed <= viewer.tone_map(linear, auto).astype(int))
+    bright = np.full(3, 2.0 / auto)  # twice what the clip curve shows as white
+    assert np.all(viewer.tone_map(bright, auto) == 255)
+    assert np.all(viewer.tone_map(bright, auto, "reinhard") < 255)  # highlights keep detail
+    with pytest.raises(InputError):
+        viewer.tone_map(linear, auto, "filmic")
+
+
+def test_vertical_fov():
+    assert viewer.vertical_fov(39.3, 1.0) == pytest.approx(39.3)
+    assert viewer.vertical_fov(90.0, 2.0) == pytest.approx(np.degrees(2 * np.arctan(0.5)))
+
+
+def test_screenshot_is_not_blank_and_walls_are_coloured(camera_shot, cornell):
+    path, img = camera_shot
+    scene, _ = cornell
+    assert path.is_file() and not list(path.parent.glob(".*.tmp"))
+    h, w = img.shape[:2]
+    assert (w, h) == tuple(scene.views[0].resolution)
+    assert img.std() > MIN_PIXEL_STD
+    rows = slice(int(0.3 * h), int(0.7 * h))
+    # the camera looks along +z with y up, so the red wall (x = 556 mm) is on the image's left
+    left = img[rows, int(0.05 * w):int(0.15 * w)].reshape(-1, 3).mean(axis=0)
+    right = img[rows, int(0.85 * w):int(0.95 * w)].reshape(-1, 3).mean(axis=0)
+    assert left[0] > left[1] + WALL_MARGIN and left[0] > left[2] + WALL_MARGIN, left
+    assert right[1] > right[0] + WALL_MARGIN and right[1] > right[2] + WALL_MARGIN, right
+
+
+def _neighbours(sol, e):
+    """Elements sharing a vertex with element e (itself included)."""
+    corners = sol.elem_corners
+    mine = corners[e][corners[e] >= 0]
+    return np.flatnonzero(np.isin(corners, mine).any(axis=1) & ~sol.hidden)
+
+
+def test_pixel_at_a_centroid_is_the_tone_curve_of_its_luminance(cornell, tmp_path):
+    scene, sol = cornell
+    size = (480, 320)  # not square: the horizontal fov of the view must survive VTK's vertical one
+    img = _read(viewer.screenshot(sol, tmp_path / "wide.png", view=scene.views[0], window_size=size))
+    assert img.shape[:2] == (size[1], size[0])
+    surface = {n: i for i, n in enumerate(sol.summary["surfaces"])}
+    walls = {"back": [surface["back wall"]],
+             "red": [surface["left wall (red) a"], surface["left wall (red) b"]],
+             "green": [surface["right wall (green)"]]}
+    c = sol.centroid
+    # elements no block can hide from this camera: the back wall above the tall block, the side
+    # walls above the short block
+    visible = ~sol.hidden & (((sol.surface_id == surface["back wall"]) & (c[:, 1] > 0.40))
+                             | (np.isin(sol.surface_id, walls["red"] + walls["green"]) & (c[:, 1] > 0.20)))
+    pix, depth = viewer.project(scene.views[0], c, size)
+    col, row = np.rint(pix[:, 0]).astype(int), np.rint(pix[:, 1]).astype(int)
+    inside = (depth > 0) & (col >= 2) & (col < size[0] - 2) & (row >= 2) & (row < size[1] - 2)
+    chosen = np.flatnonzero(visible & inside)
+    assert len(chosen) >= 20
+    exposure = viewer.auto_exposure(sol)
+    linear = sol.radiosity / np.pi
+    vertex = viewer.tone_map(sol.vertex_values(sol.radiosity) / np.pi, exposure).astype(float)
+    got = np.zeros((len(c), 3), int)
+    got[chosen] = img[row[chosen], col[chosen]]
+    for e in chosen:
+        corners = sol.elem_corners[e]
+        # VTK draws a quad as the triangles (0, 1, 2), (0, 2, 3): the centroid of these
+        # parallelograms lies on the diagonal 0-2; a triangle's centroid weighs its corners 1/3 each
+        at = corners[[0, 2]] if corners[3] >= 0 else corners[:3]
+        expected = vertex[at].mean(axis=0)
+        assert np.all(np.abs(got[e] - expected) <= PIXEL_CODES), (e, got[e], expected)
+        # and so within the tone curve of the elements around it
+        near = _neighbours(sol, e)
+        lo = viewer.tone_map(linear[near].min(axis=0), exposure).astype(int)
+        hi = viewer.tone_map(linear[near].max(axis=0), exposure).astype(int)
+        assert np.all(got[e] >= lo - PIXEL_CODES) and np.all(got[e] <= hi + PIXEL_CODES), (e, got[e], lo, hi)
+    assert np.all(got[chosen] < 250)  # nothing clipped: the luminance comes back through the curve
+    pixel_lum = (viewer.srgb_to_linear(got) @ viewer.LUMINOUS) / exposure
+    for name, ids in walls.items():
+        sel = chosen[np.isin(sol.surface_id[chosen], ids)]
+        assert len(sel) >= 5, name
+        wall = np.average(sol.luminance[sel], weights=sol.area[sel])
+        seen = np.average(pixel_lum[sel], weights=sol.area[sel])
+        assert seen == pytest.approx(wall, rel=WALL_LUMINANCE_REL), name
+
+
+def test_false_colour_differs(cornell, camera_shot, tmp_path):
+    scene, sol = cornell
+    fc = _read(viewer.screenshot(sol, tmp_path / "fc.png", view=scene.views[0], false_color=True))
+    _, true = camera_shot
+    assert fc.shape == true.shape
+    assert np.abs(fc.astype(int) - true.astype(int)).mean() > 10
+
+
+def test_fly_through_writes_the_frames(cornell, camera_shot, tmp_path):
+    scene, sol = cornell
+    out = tmp_path / "fly"
+    out.mkdir()
+    (out / "frame_0007.png").write_bytes(b"stale")  # from an earlier, longer run
+    frames = viewer.fly_through(sol, [scene.views[0], _closer(scene.views[0])], 5, out)
+    assert [p.name for p in frames] == [f"frame_{k:04d}.png" for k in range(5)]
+    assert sorted(p.name for p in out.glob("frame_*.png")) == [p.name for p in frames]
+    images = [_read(p) for p in frames]
+    assert all(im.shape == camera_shot[1].shape for im in images)
+    # the first frame is the first view; then the camera moves
+    assert np.abs(images[0].astype(int) - camera_shot[1].astype(int)).mean() < 1.0
+    assert all(np.abs(a.astype(int) - b.astype(int)).mean() > 1.0 for a, b in zip(images, images[1:]))
+    assert (out / viewer.VIDEO_NAME).is_file() == (viewer.video_support() is None)
+
+
+def test_camera_path_is_smooth_and_passes_through_the_views(cornell):
+    scene, _ = cornell
+    a = scene.views[0]
+    b = _closer(a)
+    c = dataclasses.replace(a, name="turn", eye=b.eye + [0.1, 0.05, 0.1], look_at=[0.0, 0.2, 0.5],
+                            up=[0.1, 1.0, 0.0], fov=50.0)
+    path = viewer.camera_path([a, b, b, c], 41)  # a repeated view is skipped, not a kink
+    assert len(path) == 41
+    assert np.allclose(path[0].eye, a.eye) and np.allclose(path[-1].eye, c.eye)
+    assert np.allclose(path[-1].look_at, c.look_at) and path[-1].fov == pytest.approx(50.0)
+    assert any(np.allclose(p.eye, b.eye, atol=0.02) for p in path)
+    for p in path:
+        d = (p.look_at - p.eye) / np.linalg.norm(p.look_at - p.eye)
+        assert np.linalg.norm(p.up) == pytest.approx(1.0) and abs(p.up @ d) < 1e-9
+    steps = np.linalg.norm(np.diff([p.eye for p in path], axis=0), axis=1)
+    assert steps.max() < 4 * np.median(steps)  # about constant speed
+    assert len(viewer.camera_path([a], 3)) == 3
+    with pytest.raises(InputError):
+        viewer.camera_path([a, b], 0)
+    with pytest.raises(InputError):
+        viewer.camera_path([], 5)
+
+
+def test_walkthrough_controls(cornell):
+    """What the keys of the interactive window do, on an off-screen plotter."""
+    scene, sol = cornell
+    a, b = scene.views[0], _closer(scene.views[0])
+    pts = np.array([[x, 0.3, z] for x in (0.2, 0.3, 0.4) for z in (0.1, 0.2)])
+    grids = [("test", pts, np.linspace(10, 200, len(pts)))]
+    w = viewer.Walkthrough(sol, views=[a, b], grids=grids, off_screen=True, window_size=(200, 200))
+    try:
+        keys = w.key_actions()
+        base = w.image()
+        keys["plus"]()
+        assert w.exposure == pytest.approx(viewer.auto_exposure(sol) * 2 ** viewer.EXPOSURE_STEP_STOPS)
+        assert w.image().mean() > base.mean()
+        keys["a"]()
+        assert np.array_equal(w.image(), base)
+        keys["g"]()
+        no_grid = w.image()
+        assert not np.array_equal(no_grid, base)
+        keys["g"]()
+        keys["t"]()
+        assert w.tone == "reinhard" and not np.array_equal(w.image(), base)
+        keys["t"]()
+        keys["l"]()
+        assert w.false_color and not np.array_equal(w.image(), base)
+        keys["l"]()
+        keys["2"]()
+        assert w.current is b and not np.array_equal(w.image(), base)
+        keys["9"]()  # no ninth view: nothing happens
+        assert w.current is b
+        keys["0"]()
+        assert w.current is w.overview
+        keys["1"]()
+        assert np.array_equal(w.image(), base)
+        assert "2 closer" in w.help_text() and "EV" in w.status_text()
+    finally:
+        w.close()
+
+
+def test_overview_sees_the_room(cornell, tmp_path):
+    scene, sol = cornell
+    img = _read(viewer.screenshot(sol, tmp_path / "overview.png", up=scene.up, window_size=(256, 192)))
+    assert img.shape == (192, 256, 3) and img.std() > MIN_PIXEL_STD
+
+
+def test_bad_input(cornell, tmp_path):
+    scene, sol = cornell
+    with pytest.raises(InputError, match="exposure"):
+        viewer.screenshot(sol, tmp_path / "x.png", exposure=0.0)
+    with pytest.raises(InputError, match="frames"):
+        viewer.fly_through(sol, scene.views, 0, tmp_path / "fly")
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_export_html_writes_a_page_or_says_what_it_needs(cornell, tmp_path):
+    scene, sol = cornell
+    path = tmp_path / "room.html"
+    try:
+        out = viewer.export_html(sol, path, view=scene.views[0])
+    except InputError as exc:
+        assert ".glb" in str(exc) and "trame" in str(exc)
+        assert not path.exists()
+        return
+    assert out == path
+    text = path.read_text()
+    assert "<html" in text.lower() and "OfflineLocalView.load" in text
