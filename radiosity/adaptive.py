@@ -37,6 +37,7 @@ def edge_neighbours(corners: np.ndarray, midpoints: dict | None = None):
     lo = np.concatenate([np.minimum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
     hi = np.concatenate([np.maximum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
     owner = np.concatenate([np.nonzero(k)[0] for k in keep])
+    lifted = np.zeros(len(owner), dtype=bool)
     if lift:
         extra_lo, extra_hi, extra_owner = [], [], []
         for x, y, e in zip(lo.tolist(), hi.tolist(), owner.tolist()):
@@ -56,11 +57,25 @@ def edge_neighbours(corners: np.ndarray, midpoints: dict | None = None):
             lo = np.concatenate([lo, extra_lo])
             hi = np.concatenate([hi, extra_hi])
             owner = np.concatenate([owner, extra_owner])
+            lifted = np.concatenate([lifted, np.ones(len(extra_lo), dtype=bool)])
     key = lo * (int(hi.max()) + 1) + hi
     order = np.argsort(key, kind="stable")
-    key, owner = key[order], owner[order]
-    same = np.nonzero((key[1:] == key[:-1]) & (owner[1:] != owner[:-1]))[0]
-    i, j = owner[same], owner[same + 1]
+    key, owner, lifted = key[order], owner[order], lifted[order]
+    # every pair within a group of equal keys, except two half edges lifted to the same whole
+    # edge (children on one side of it)
+    bounds = np.nonzero(np.diff(key))[0] + 1
+    starts = np.concatenate([[0], bounds])
+    stops = np.concatenate([bounds, [len(key)]])
+    i_out, j_out = [], []
+    for a, b in zip(starts[stops - starts >= 2], stops[stops - starts >= 2]):
+        for x in range(a, b):
+            for y in range(x + 1, b):
+                if owner[x] != owner[y] and not (lifted[x] and lifted[y]):
+                    i_out.append(owner[x])
+                    j_out.append(owner[y])
+    i, j = np.array(i_out, dtype=np.int64), np.array(j_out, dtype=np.int64)
+    if len(i) == 0:
+        return i, j
     pairs = np.unique(np.stack([np.concatenate([i, j]), np.concatenate([j, i])], axis=1), axis=0)
     return pairs[:, 0], pairs[:, 1]
 

@@ -72,12 +72,17 @@ def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | N
         import os
 
         n = workers or max(1, min(len(scenes), os.cpu_count() or 1))
+        # one scene per worker process, one thread each: keep numba and llvmpipe from running
+        # their own thread pools on top (the cores are already shared out by the workers)
+        single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=None, env=single)
         client = Client(cluster)
     results = {}
     try:
-        futures = {client.submit(analyze_one, s, f, preset, pure=False): s for s, f in zip(scenes, folders)}
+        # keyed by position: the same scene given twice is analysed twice, into two folders
+        futures = {client.submit(analyze_one, s, f, preset, pure=False): i
+                   for i, (s, f) in enumerate(zip(scenes, folders))}
         bar = None
         if progress:
             from tqdm import tqdm
@@ -87,7 +92,7 @@ def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | N
             try:
                 results[futures[fut]] = fut.result()
             except Exception as exc:  # a worker died: report it in the scene's row
-                results[futures[fut]] = [{"scene": futures[fut], "grid": "", "seconds": 0.0,
+                results[futures[fut]] = [{"scene": scenes[futures[fut]], "grid": "", "seconds": 0.0,
                                           "status": "error", "error": f"worker failed: {exc}"}]
             if bar:
                 bar.update(1)
@@ -97,7 +102,7 @@ def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | N
         client.close()
         if cluster is not None:
             cluster.close()
-    rows = [r for s in scenes for r in results[s]]
+    rows = [r for i in range(len(scenes)) for r in results[i]]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore")
     writer.writeheader()
