@@ -233,6 +233,8 @@ def cmd_view(args) -> int:
             log(f"wrote {len(frames)} frames to {args.out}" + (f" (no MP4: {why})" if why else ", flythrough.mp4"))
         return 0
     if args.screenshot:
+        if view is None and scene.views:
+            view = scene.views[0]  # the scene's own camera, as a user expects
         viewer.screenshot(sol, args.screenshot, view=view, exposure=args.exposure,
                           false_color=args.false_color, up=scene.up)
         return 0

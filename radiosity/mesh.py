@@ -117,8 +117,10 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
                 _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid,
                            polygon_index, cuts)
             else:
+                mark = out.mark()
                 for tri in _triangulate(poly):
                     _grid_triangle(out, tri, max_patch_area, max_element_area, surface.index, mid, polygon_index)
+                out.weld(mark)  # one vertex where the triangles' lattices meet: no shading seam
             polygon_index += 1
     return out.finish()
 
@@ -133,6 +135,34 @@ class _Builder:
         self.vertices.append(v)
         self.nv += len(v)
         return base
+
+    def mark(self):
+        return (len(self.vertices), len(self.elems), len(self.patches), self.nv)
+
+    def weld(self, mark):
+        """Merge coincident vertices added since ``mark`` (one polygon's triangles)."""
+        nv_lists, ne_lists, np_lists, first = mark
+        if len(self.vertices) - nv_lists < 2:
+            return
+        verts = np.concatenate(self.vertices[nv_lists:])
+        scale = max(float(np.ptp(verts, axis=0).max()), 1e-30)
+        key = np.round((verts - verts.min(axis=0)) / scale * 1e9).astype(np.int64)
+        _, keep, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(keep)
+        new_index = np.empty(len(keep), dtype=np.int64)
+        new_index[order] = np.arange(len(keep))
+        remap = first + new_index[inverse.ravel()]
+        self.vertices[nv_lists:] = [verts[np.sort(keep)]]
+        self.nv = first + len(keep)
+
+        def fix(arr):
+            arr = arr.copy()
+            sel = arr >= first
+            arr[sel] = remap[arr[sel] - first]
+            return arr
+
+        self.elems[ne_lists:] = [fix(a) for a in self.elems[ne_lists:]]
+        self.patches[np_lists:] = [fix(a) for a in self.patches[np_lists:]]
 
     def finish(self) -> Mesh:
         vertices = np.concatenate(self.vertices)
