@@ -257,11 +257,22 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _check_out(args):
+    """An output folder that is an existing file is bad input, caught before any work."""
+    from radiosity.errors import InputError
+
+    out = getattr(args, "out", None)
+    if out is not None and args.command in ("solve", "analyze", "batch", "render", "view") \
+            and out.exists() and not out.is_dir():
+        raise InputError(out, None, "the output folder exists and is a file")
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from radiosity.errors import InputError
 
     try:
+        _check_out(args)
         return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
                 "render": cmd_render, "view": cmd_view, "export": cmd_export}[args.command](args)
     except InputError as exc:

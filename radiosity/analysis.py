@@ -93,7 +93,7 @@ class SceneRays:
                        offset=self.offset)
 
 
-def lattice_for(grid, sol: Solution, up: np.ndarray):
+def lattice_for(grid, sol: Solution, up: np.ndarray, scene_path=None):
     """(origin, u, v, nu, nv, normal) of a grid's point lattice; points at cell centres."""
     if grid.height is None:
         u, v = grid.u, grid.v
@@ -111,7 +111,7 @@ def lattice_for(grid, sol: Solution, up: np.ndarray):
     if not floor.any():
         from .errors import InputError
 
-        raise InputError(None, f"grids.{grid.name}", "the scene has no upward-facing floor for a work plane")
+        raise InputError(scene_path, f"grids.{grid.name}", "the scene has no upward-facing floor for a work plane")
     base = level[floor].min()
     on_floor = floor & (level < base + 1e-6 * max(1.0, abs(base)) + 1e-9)
     corners = sol.elem_corners[on_floor]
@@ -128,11 +128,11 @@ def lattice_for(grid, sol: Solution, up: np.ndarray):
     return origin, e1 * nu * grid.spacing, e2 * nv * grid.spacing, nu, nv, up
 
 
-def grid_points(grid, sol: Solution, up, rays: SceneRays):
+def grid_points(grid, sol: Solution, up, rays: SceneRays, scene_path=None):
     """Points of a grid, with points inside solids or off the floor dropped (work planes).
 
     Returns (points (k, 3), normal (3,), shape, index (k,), axes)."""
-    origin, u, v, nu, nv, normal = lattice_for(grid, sol, up)
+    origin, u, v, nu, nv, normal = lattice_for(grid, sol, up, scene_path)
     i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
     pts = origin + ((i.ravel() + 0.5) / nu)[:, None] * u + ((j.ravel() + 0.5) / nv)[:, None] * v
     index = np.arange(nu * nv)
@@ -214,7 +214,7 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
                               sol.emittance, sol.hidden)
     out = []
     for grid in scene.grids:
-        pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays)
+        pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays, scene.path)
         normals = np.tile(normal, (len(pts), 1))
         direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset,
                                  visibility=visibility)
