@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 LUMINOUS = np.array([0.2126, 0.7152, 0.0722])
 
@@ -50,38 +50,56 @@ class SolveResult:
 
 def patch_matrix(F, elem_patch, elem_area, visible, n_patches):
     """K (np, np) CSR float64 from element rows F (ne, np); hidden elements take no part."""
-    from scipy.sparse import csr_matrix, diags
+    from scipy.sparse import csr_matrix
 
     w = elem_area * visible
     wsum = np.bincount(elem_patch, weights=w, minlength=n_patches)
-    P = csr_matrix((w, (elem_patch, np.arange(len(elem_patch)))), shape=(n_patches, len(elem_patch)))
     inv = np.divide(1.0, wsum, out=np.zeros(n_patches), where=wsum > 0)
-    K = (diags(inv) @ P @ F.astype(np.float64)).tocsr()
+    # weights and F in float32 (F can be gigabytes: no float64 copy of it), K in float64
+    P = csr_matrix(((w * inv[elem_patch]).astype(np.float32), (elem_patch, np.arange(len(elem_patch)))),
+                   shape=(n_patches, len(elem_patch)))
+    K = (P @ F).tocsr().astype(np.float64)
     K.sort_indices()
     return K
 
 
 @njit(cache=True)
 def _gs_sweep(indptr, indices, data, rho, E, B):
-    """One in-place Gauss-Seidel sweep over all channels. Returns nothing."""
-    n, nc = B.shape
+    """One in-place Gauss-Seidel sweep, the three channels in one pass over each row."""
+    n = B.shape[0]
     for i in range(n):
-        for c in range(nc):
-            s = 0.0
-            for k in range(indptr[i], indptr[i + 1]):
-                s += data[k] * B[indices[k], c]
-            B[i, c] = E[i, c] + rho[i, c] * s
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            d = data[k]
+            s0 += d * B[j, 0]
+            s1 += d * B[j, 1]
+            s2 += d * B[j, 2]
+        B[i, 0] = E[i, 0] + rho[i, 0] * s0
+        B[i, 1] = E[i, 1] + rho[i, 1] * s1
+        B[i, 2] = E[i, 2] + rho[i, 2] * s2
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _matvec(indptr, indices, data, B, out):
-    n, nc = B.shape
-    for i in prange(n):
-        for c in range(nc):
-            s = 0.0
-            for k in range(indptr[i], indptr[i + 1]):
-                s += data[k] * B[indices[k], c]
-            out[i, c] = s
+    """out = K B for the three channels (single-threaded: on two shared cores a thread pool
+    lost more than it gained, benchmarks/solver.py)."""
+    n = B.shape[0]
+    for i in range(n):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            d = data[k]
+            s0 += d * B[j, 0]
+            s1 += d * B[j, 1]
+            s2 += d * B[j, 2]
+        out[i, 0] = s0
+        out[i, 1] = s1
+        out[i, 2] = s2
 
 
 def solve_patches(K, rho, E, area, *, tolerance=1e-4, method="gauss-seidel", max_sweeps=10_000,
@@ -95,7 +113,9 @@ def solve_patches(K, rho, E, area, *, tolerance=1e-4, method="gauss-seidel", max
     rho = np.ascontiguousarray(rho, dtype=np.float64)
     E = np.ascontiguousarray(E, dtype=np.float64)
     n = K.shape[0]
-    indptr, indices, data = K.indptr.astype(np.int64), K.indices.astype(np.int64), K.data.astype(np.float64)
+    indptr = K.indptr.astype(np.int64, copy=False)
+    indices = K.indices.astype(np.int32, copy=False)
+    data = K.data.astype(np.float64, copy=False)
     rowsum = np.asarray(K.sum(axis=1)).ravel()
     q = float(np.max(rho * rowsum[:, None])) if n else 0.0
     amplification = 1.0 / (1.0 - q) if q < 1.0 else np.inf

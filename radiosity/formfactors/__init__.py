@@ -11,6 +11,7 @@ standing on them, behind a panel touching them).
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from dataclasses import dataclass, field
@@ -51,15 +52,15 @@ def classify_hidden(matrix, back):
     is renormalized over. (The mesher cuts floors along the footprints of axis-aligned furniture,
     so elements half under a solid are rare.)
     """
-    from scipy.sparse import diags
-
     rows = np.asarray(matrix.sum(axis=1)).ravel()
     hidden = (back >= tolerances.HIDDEN_BACKFACE_FRACTION) | (rows < tolerances.HIDDEN_EMPTY_ROW)
     # a pixel or two of back faces is a crack where two faces of a solid meet with different
     # subdivisions (a T-junction): the solid is closed, so spread that bit over the row
     crack = back < tolerances.CRACK_BACKFACE_FRACTION
     scale = np.where(hidden, 0.0, np.where(crack, 1.0 / np.maximum(1.0 - back, 0.5), 1.0))
-    matrix = (diags(scale.astype(np.float32)) @ matrix).tocsr()
+    # scale the rows in place: F can be gigabytes
+    matrix = matrix.tocsr()
+    matrix.data *= np.repeat(scale.astype(np.float32), np.diff(matrix.indptr))
     matrix.eliminate_zeros()
     return hidden, matrix
 
@@ -78,8 +79,10 @@ def choose_backend(renderer: str | None) -> str:
     return "raycast" if any(s in renderer.lower() for s in software) else "hemicube"
 
 
+@functools.lru_cache(maxsize=1)
 def probe_renderer() -> tuple[str | None, str | None]:
-    """(GL renderer string, context kind) of the first context in the chain, or (None, None)."""
+    """(GL renderer string, context kind) of the first context in the chain, or (None, None).
+    Probed once per process (making a context is slow, and it changes the current one)."""
     from .glcontext import create_context, renderer_name
 
     try:

@@ -143,10 +143,12 @@ def _cull(tri_local_src, eye, frames, out_idx, counts):
 
     tri_local_src : (nt, 3, 3) float32 triangle vertices, metres (scene-centred)
     eye : (3,) float64; frames : (5, 3, 3) float64 [right, up, forward] per face
-    out_idx : (5, 3 * nt) uint32, written with vertex indices 3i, 3i+1, 3i+2 of kept triangles
+    out_idx : (5 * 3 * nt,) uint32, written with the vertex indices 3i, 3i+1, 3i+2 of kept
+        triangles, face after face (top, +t, -t, +b, -b), ready for one index-buffer upload
     counts : (5,) int64, written with the number of indices per face
     """
     nt = tri_local_src.shape[0]
+    masks = np.zeros(nt, dtype=np.uint8)
     for f in range(5):
         counts[f] = 0
     for i in range(nt):
@@ -190,25 +192,30 @@ def _cull(tri_local_src, eye, frames, out_idx, counts):
                 m |= np.uint32(4096)
             out_all &= m
         # face plane sets: top: w>=|u|, w>=|v|; +t: u>=|v|, w>=0, u>=w; -t; +b; -b
+        m = np.uint8(0)
         if out_all & np.uint32(1 | 2 | 4 | 8 | 16) == 0:
-            _push(out_idx, counts, 0, i)
+            m |= np.uint8(1)
         if out_all & np.uint32(1 | 32 | 64 | 512) == 0:
-            _push(out_idx, counts, 1, i)
+            m |= np.uint8(2)
         if out_all & np.uint32(1 | 128 | 256 | 1024) == 0:
-            _push(out_idx, counts, 2, i)
+            m |= np.uint8(4)
         if out_all & np.uint32(1 | 256 | 64 | 2048) == 0:
-            _push(out_idx, counts, 3, i)
+            m |= np.uint8(8)
         if out_all & np.uint32(1 | 32 | 128 | 4096) == 0:
-            _push(out_idx, counts, 4, i)
-
-
-@njit(cache=True, inline="always")
-def _push(out_idx, counts, f, i):
-    c = counts[f]
-    out_idx[f, c] = 3 * i
-    out_idx[f, c + 1] = 3 * i + 1
-    out_idx[f, c + 2] = 3 * i + 2
-    counts[f] = c + 3
+            m |= np.uint8(16)
+        masks[i] = m
+        for f in range(5):
+            if m & np.uint8(1 << f):
+                counts[f] += 3
+    pos = 0
+    for f in range(5):
+        bit = np.uint8(1 << f)
+        for i in range(nt):
+            if masks[i] & bit:
+                out_idx[pos] = 3 * i
+                out_idx[pos + 1] = 3 * i + 1
+                out_idx[pos + 2] = 3 * i + 2
+                pos += 3
 
 
 @njit(cache=True)
@@ -371,7 +378,7 @@ class HemicubeRenderer:
         self.prog["inv_far"].value = 1.0 / self.far
         self.proj_top = _frustum(self.near, self.far, -self.near)
         self.proj_side = _frustum(self.near, self.far, 0.0)
-        self._idx = np.zeros((5, 3 * nt), dtype=np.uint32)
+        self._idx = np.zeros(5 * 3 * nt, dtype=np.uint32)
         self._counts = np.zeros(5, dtype=np.int64)
         self._scratch = np.zeros(self.n_patches)
         self._touched = np.zeros(self.n_patches, dtype=np.int64)
@@ -398,25 +405,27 @@ class HemicubeRenderer:
         back (k,) float64 fraction of the hemisphere seeing back faces).
         """
         k = len(centroids)
-        indptr, indices, values, back = [0], [], [], np.zeros(k)
+        back = np.zeros(k)
         tangents = tangent_frames(normals)
         eyes = centroids + self.offset * normals - self.center
         frames = np.stack(_face_frames(normals, tangents), axis=1)  # (k, 5, 3, 3)
-        out_i = np.zeros((self.batch, self.n_patches), dtype=np.int64)
-        out_v = np.zeros((self.batch, self.n_patches), dtype=np.float64)
-        out_c = np.zeros(self.batch, dtype=np.int64)
-        out_b = np.zeros(self.batch)
+        n_out = min(self.batch, k)
+        out_i = np.zeros((n_out, self.n_patches), dtype=np.int64)
+        out_v = np.zeros((n_out, self.n_patches), dtype=np.float64)
+        out_c = np.zeros(n_out, dtype=np.int64)
+        out_b = np.zeros(n_out)
         W, H = self.color.size
+        atlases = np.zeros((len(self.passes), H, W), dtype=np.uint32)
+        counts = np.zeros(k, dtype=np.int64)
+        chunks_i, chunks_v = [], []
         for start in range(0, k, self.batch):
             stop = min(k, start + self.batch)
-            atlases = np.zeros((len(self.passes), H, W), dtype=np.uint32)
             for i, (_, _, R, plane) in enumerate(self.passes):
                 # a virtual world seen in a mirror: reflect the eye and the hemicube frames
                 e = eyes[start:stop] @ R[:3, :3].T + R[:3, 3]
                 f = frames[start:stop] @ R[:3, :3].T
                 self._render_batch(e, f, plane=plane, flip=bool(np.linalg.det(R[:3, :3]) < 0))
-                raw = self.fbo.read(components=1, dtype="u4", viewport=(0, 0, W, H))
-                atlases[i] = np.frombuffer(raw, dtype=np.uint32).reshape(H, W)
+                self.fbo.read_into(atlases[i], components=1, dtype="u4", viewport=(0, 0, W, H))
             if len(self.passes) == 1:
                 _accumulate(atlases[0], self.weights, stop - start, self.cols, self.res,
                             self.n_patches, self._scratch, self._touched, out_i, out_v, out_c, out_b)
@@ -424,16 +433,17 @@ class HemicubeRenderer:
                 _accumulate_mirrors(atlases, self.weights, stop - start, self.cols, self.res,
                                     self.n_patches, self.mirror_of_patch, self.mirror_s, self.child,
                                     self._scratch, self._touched, out_i, out_v, out_c, out_b)
-            for t in range(stop - start):
-                c = out_c[t]
-                indices.append(out_i[t, :c].astype(np.int32))
-                values.append(out_v[t, :c].astype(np.float32))
-                indptr.append(indptr[-1] + c)
-            back[start:stop] = out_b[:stop - start]
+            n = stop - start
+            c = out_c[:n]
+            keep = np.arange(self.n_patches)[None, :] < c[:, None]
+            chunks_i.append(out_i[:n][keep].astype(np.int32))
+            chunks_v.append(out_v[:n][keep].astype(np.float32))
+            counts[start:stop] = c
+            back[start:stop] = out_b[:n]
         self._check("rendering")
-        return (np.asarray(indptr, dtype=np.int64),
-                np.concatenate(indices) if indices else np.zeros(0, np.int32),
-                np.concatenate(values) if values else np.zeros(0, np.float32), back)
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        return (indptr, np.concatenate(chunks_i) if chunks_i else np.zeros(0, np.int32),
+                np.concatenate(chunks_v) if chunks_v else np.zeros(0, np.float32), back)
 
     def _render_batch(self, eyes, frames, *, plane, flip: bool):
         ctx, res, h = self.ctx, self.res, self.res // 2
@@ -444,30 +454,35 @@ class HemicubeRenderer:
         ctx.scissor = None  # clear the whole atlas (a scissor box also limits the clear)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         mvp_u, view_u = self.prog["mvp"], self.prog["view"]
+        # all view and view-projection matrices of the batch at once: (k, 5, 4, 4), column-major
+        k = len(eyes)
+        view = np.zeros((k, 5, 4, 4))
+        view[:, :, 0, :3] = frames[:, :, 0]
+        view[:, :, 1, :3] = frames[:, :, 1]
+        view[:, :, 2, :3] = -frames[:, :, 2]
+        view[:, :, :3, 3] = -np.einsum("kfij,kj->kfi", view[:, :, :3, :3], eyes)
+        view[:, :, 3, 3] = 1.0
+        proj = np.stack([self.proj_top] + [self.proj_side] * 4)  # (5, 4, 4)
+        mvp = np.einsum("fij,kfjl->kfil", proj, view)
+        view_bytes = np.ascontiguousarray(view.transpose(0, 1, 3, 2), dtype=np.float32)
+        mvp_bytes = np.ascontiguousarray(mvp.transpose(0, 1, 3, 2), dtype=np.float32)
         # viewport of each face inside a tile: top, +t, -t, +b, -b
         offsets = [(0, 0, res, res), (res, 0, res, h), (res, h, res, h),
                    (2 * res, 0, res, h), (2 * res, h, res, h)]
-        for t in range(len(eyes)):
+        for t in range(k):
             ox = (t % self.cols) * 3 * res
             oy = (t // self.cols) * res
             _cull(self.tris, eyes[t], frames[t], self._idx, self._counts)
             total = int(self._counts.sum())
             if total == 0:
                 continue
-            flat = np.concatenate([self._idx[f, :self._counts[f]] for f in range(5)])
-            self.ibo.write(flat)
+            self.ibo.write(self._idx[:total])
             first = 0
             for f in range(5):
                 count = int(self._counts[f])
                 if count:
-                    right, up, fwd = frames[t, f]
-                    view = np.eye(4)
-                    view[0, :3], view[1, :3], view[2, :3] = right, up, -fwd
-                    view[:3, 3] = -view[:3, :3] @ eyes[t]
-                    proj = self.proj_top if f == 0 else self.proj_side
-                    # moderngl wants column-major
-                    view_u.write(view.T.astype(np.float32).tobytes())
-                    mvp_u.write((proj @ view).T.astype(np.float32).tobytes())
+                    view_u.write(view_bytes[t, f])
+                    mvp_u.write(mvp_bytes[t, f])
                     x, y, w, hh = offsets[f]
                     ctx.viewport = (ox + x, oy + y, w, hh)
                     ctx.scissor = (ox + x, oy + y, w, hh)

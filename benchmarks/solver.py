@@ -1,0 +1,121 @@
+"""The radiosity solvers against a direct solve, from a dim room to an almost perfect furnace.
+
+Rooms (form factors computed once per geometry; reflectance only scales the system):
+- "uniform": the closed room of tests/test_rooms.py (4 x 3 x 2.5 m box with a cabinet on the
+  floor), every patch emitting 1 lm/m2 (a furnace: B = E / (1 - rho) where rows sum to 1);
+- "panel": the same room, dark (no emittance) but for one 1.2 x 0.6 m panel 1 cm below the
+  ceiling emitting 1000 lm/m2.
+Both meshed with the draft preset (--preset; about 200 patches, so that the thousands of plain
+sweeps near rho = 1 stay affordable; the sweep counts barely depend on the mesh); rows by the ray
+caster (the preset's rays, workers = 2); K from
+`radiosity.solve.patch_matrix`, visible patches only (hidden ones get zero rows and area 0, as in
+`solve_scene`).
+
+For rho = 0.5, 0.9, 0.99, 0.999 (every patch, all channels alike), each method of
+`radiosity.solve.solve_patches` at tolerance 1e-6 (--max-sweeps, default 50000):
+Gauss-Seidel with the ambient correction (`ambient=True`, the default), Gauss-Seidel without it
+(`ambient=False`), Jacobi and GMRES (scipy, restart 50). Reported: sweeps (GMRES: iterations),
+seconds, the error bound the solver stopped on, and the true error
+||B - B*||_inf / ||B*||_inf against B* from `numpy.linalg.solve` on the dense patch system
+(I - rho K) B = E (one channel; the others are identical). The bound should be >= the true error.
+Times: `SolveResult.seconds`, the best of up to three runs for runs under 0.5 s.
+
+    python benchmarks/solver.py                     # about 1-2 minutes
+    python benchmarks/solver.py --preset balanced   # about 700 patches: several minutes
+    python benchmarks/solver.py --quick    # rho = 0.5, 0.9, 0.99
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+import _common as C
+
+RHOS = (0.5, 0.9, 0.99, 0.999)
+METHODS = (("Gauss-Seidel + ambient", "gauss-seidel", True),
+           ("Gauss-Seidel", "gauss-seidel", False),
+           ("Jacobi", "jacobi", False),
+           ("GMRES", "gmres", False))
+
+
+def system(kind, preset="draft"):
+    """(K, area (np,) m2 with hidden patches 0, E (np,) emittance per patch lm/m2, mesh)."""
+    from radiosity.formfactors import compute_form_factors
+    from radiosity.mesh import build_mesh
+    from radiosity.pipeline import scene_settings
+    from radiosity.solve import patch_matrix
+
+    text = (C.room_text(0.5, emittance=1.0) if kind == "uniform"
+            else C.room_text(0.5, panel_emittance=1000.0))
+    scene = C.scene_from_text(text, kind)
+    s = scene_settings(scene, preset=preset)
+    mesh = build_mesh(scene, s.max_patch_area, s.max_element_area)
+    ff = compute_form_factors(mesh, s, backend="raycast", workers=2)
+    vis = ~ff.hidden
+    K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, vis, mesh.n_patches)
+    pvis = np.bincount(mesh.elem_patch, weights=vis, minlength=mesh.n_patches) > 0
+    emit = np.array([m.emittance[0] for m in scene.materials])[mesh.patch_material]
+    return K, mesh.patch_area * pvis, emit, mesh
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="rho = 0.5, 0.9, 0.99")
+    ap.add_argument("--tolerance", type=float, default=1e-6)
+    ap.add_argument("--max-sweeps", type=int, default=50_000)
+    ap.add_argument("--preset", default="draft", help="mesh of the rooms (default draft)")
+    args = ap.parse_args(argv)
+    from radiosity.solve import solve_patches
+
+    rhos = RHOS[:-1] if args.quick else RHOS
+    print(C.machine_line())
+    rows = []
+    for kind in ("uniform", "panel"):
+        K, area, emit, mesh = system(kind, args.preset)
+        n = K.shape[0]
+        print(f"{kind}: {n} patches, {mesh.n_elements} elements, nnz(K) = {K.nnz}, "
+              f"rows of K sum to [{K.sum(1).min():.6f}, {K.sum(1).max():.6f}] "
+              f"(visible patches: {int((area > 0).sum())})", flush=True)
+        Kd = K.toarray()
+        # warm the numba kernels once
+        solve_patches(K, np.full((n, 3), 0.5), np.tile(emit[:, None], 3), area, tolerance=1e-2)
+        for rho in rhos:
+            rho_p = np.full((n, 3), rho)
+            E = np.tile(emit[:, None], (1, 3))
+            t0 = time.perf_counter()
+            exact = np.linalg.solve(np.eye(n) - rho * Kd, emit)
+            t_direct = time.perf_counter() - t0
+            scale = np.abs(exact).max()
+            rows.append([kind, f"{rho:g}", "direct (numpy.linalg.solve, dense)", "-",
+                         f"{t_direct:.3f}", "-", "-", "-"])
+            for label, method, ambient in METHODS:
+                # the best of up to 3 runs when a run is short (the machine is shared)
+                best = None
+                for _ in range(3):
+                    res = solve_patches(K, rho_p, E, area, tolerance=args.tolerance,
+                                        method=method, max_sweeps=args.max_sweeps,
+                                        ambient=ambient)
+                    best = res.seconds if best is None else min(best, res.seconds)
+                    if res.seconds > 0.5:
+                        break
+                err = float(np.abs(res.B[:, 0] - exact).max() / scale)
+                sweeps = f"{res.iterations}" + ("" if res.converged else " (not converged)")
+                # a bound below the true error (beyond rounding) would be a bug
+                flag = " (bound < true!)" if err > 1.01 * res.error_bound + 1e-13 else ""
+                rows.append([kind, f"{rho:g}", label, sweeps, f"{best:.3f}",
+                             f"{1e3 * best / max(res.iterations, 1):.2f}",
+                             f"{res.error_bound:.2g}", f"{err:.2g}{flag}"])
+                print(f"  {kind} rho={rho} {label}: {res.iterations} sweeps, {res.seconds:.2f} s",
+                      file=sys.stderr, flush=True)
+    C.table(["room", "rho", "method", "sweeps", "s", "ms / sweep", "error bound", "true error"],
+            rows,
+            title=f"Solvers to tolerance {args.tolerance:g} (relative, infinity norm) against a "
+                  "direct solve")
+
+
+if __name__ == "__main__":
+    main()
