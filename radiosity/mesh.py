@@ -34,6 +34,9 @@ class Mesh:
     patch_area, patch_centroid, patch_normal : (np,), (np, 3), (np, 3)
     patch_surface, patch_material, patch_polygon : (np,) int64, the [[surfaces]] entry, the
         material index and the source polygon of each patch
+    items : the meshed polygons as the hemicube draws them (see `ItemGeometry`): one record per
+        gridded parallelogram ("quad", corners (4, 3), s breaks, t breaks, first patch) or
+        subdivided triangle ("tri", corners (3, 3), k, first patch)
     """
 
     vertices: np.ndarray
@@ -49,6 +52,7 @@ class Mesh:
     patch_surface: np.ndarray
     patch_material: np.ndarray
     patch_polygon: np.ndarray
+    items: tuple = ()
 
     @property
     def n_elements(self) -> int:
@@ -83,6 +87,46 @@ class Mesh:
         """(np + 1,) int64 offsets: the elements of patch p are order[off[p]:off[p+1]], order =
         argsort(elem_patch) (elements are created patch by patch, so order is the identity)."""
         return np.concatenate([[0], np.cumsum(np.bincount(self.elem_patch, minlength=self.n_patches))])
+
+
+@dataclass(frozen=True)
+class ItemGeometry:
+    """The polygons of a mesh as the hemicube draws them: a few large triangles whose fragments
+    find their patch from their position on the polygon, instead of two triangles per patch.
+
+    triangles : (nt, 3, 3) float64 metres; uv : (nt, 3, 2) float32 polygon coordinates of the
+    corners ((s, t) on a parallelogram, barycentric (a, b) on a triangle); record : (nt,) uint32
+    records : (nr, 8) uint32 rows (kind 0 quad / 1 tri, first patch, n_s or k, n_t, offset of the
+        s breaks, offset of the t breaks, 0, 0); breaks : (nb,) float32 patch boundaries
+    """
+
+    triangles: np.ndarray
+    uv: np.ndarray
+    record: np.ndarray
+    records: np.ndarray
+    breaks: np.ndarray
+
+
+def item_geometry(mesh: "Mesh") -> ItemGeometry:
+    tris, uvs, recs, rows, breaks = [], [], [], [], []
+    for r, item in enumerate(mesh.items):
+        if item[0] == "quad":
+            _, c, sb, tb, first = item
+            rows.append([0, first, len(sb) - 1, len(tb) - 1, len(breaks), len(breaks) + len(sb), 0, 0])
+            breaks.extend(sb)
+            breaks.extend(tb)
+            tris += [c[[0, 1, 2]], c[[0, 2, 3]]]
+            uvs += [[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]]
+            recs += [r, r]
+        else:
+            _, c, k, first = item
+            rows.append([1, first, k, 0, 0, 0, 0, 0])
+            tris.append(c)
+            uvs.append([[0, 0], [1, 0], [0, 1]])
+            recs.append(r)
+    return ItemGeometry(triangles=np.array(tris, dtype=np.float64), uv=np.array(uvs, dtype=np.float32),
+                        record=np.array(recs, dtype=np.uint32), records=np.array(rows, dtype=np.uint32),
+                        breaks=np.array(breaks if breaks else [0.0], dtype=np.float32))
 
 
 def _fan(vertices, corners):
@@ -128,6 +172,7 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
 class _Builder:
     def __init__(self):
         self.vertices, self.elems, self.elem_patch, self.patches, self.patch_info = [], [], [], [], []
+        self.items = []
         self.nv = 0
 
     def add_vertices(self, v: np.ndarray) -> int:
@@ -175,7 +220,7 @@ class _Builder:
         return Mesh(vertices=vertices, elem_corners=elem, elem_area=e_a, elem_centroid=e_c,
                     elem_normal=e_n, elem_patch=elem_patch, patch_corners=patch, patch_area=p_a,
                     patch_centroid=p_c, patch_normal=p_n, patch_surface=info[:, 0],
-                    patch_material=info[:, 1], patch_polygon=info[:, 2])
+                    patch_material=info[:, 1], patch_polygon=info[:, 2], items=tuple(self.items))
 
 
 def _corner_geometry(vertices, corners):
@@ -265,6 +310,7 @@ def _grid_quad(out: _Builder, poly, max_patch, max_elem, surface, material, poly
     patch = np.stack([vid(s_first[pi], t_first[pj]), vid(s_last[pi], t_first[pj]),
                       vid(s_last[pi], t_last[pj]), vid(s_first[pi], t_last[pj])], axis=1)
     first = sum(len(p) for p in out.patches)
+    out.items.append(("quad", np.array(poly, dtype=np.float64), s_patch, t_patch, first))
     out.elems.append(elem)
     out.elem_patch.append(first + patch_of.ravel()[order])
     out.patches.append(patch)
@@ -361,6 +407,7 @@ def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, p
     patches = np.array(patches, dtype=np.int64)
     patches[:, :3] += base
     first = sum(len(p) for p in out.patches)
+    out.items.append(("tri", np.array(tri, dtype=np.float64), k, first))
     out.elems.append(elems)
     out.elem_patch.append(first + patch_of[order])
     out.patches.append(patches)

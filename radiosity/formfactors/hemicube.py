@@ -77,6 +77,83 @@ void main() {
 """
 
 
+_ITEM_VERTEX = """
+#version 330
+uniform mat4 mvp;
+uniform mat4 view;
+uniform vec4 clip_plane;
+in vec3 in_pos;
+in vec2 in_uv;
+in uint in_rec;
+flat out uint v_rec;
+out vec2 v_uv;
+out float v_depth;
+out float v_clip;
+void main() {
+    vec4 p = vec4(in_pos, 1.0);
+    gl_Position = mvp * p;
+    v_depth = -(view * p).z;
+    v_clip = dot(clip_plane, p);
+    v_uv = in_uv;
+    v_rec = in_rec;
+}
+"""
+
+# The patch under a fragment, from its place on its polygon: a parallelogram's patches are a
+# tensor grid between breakpoints (binary search), a triangle's are the k^2 similar triangles
+# numbered row by row (radiosity.mesh._grid_triangle).
+_ITEM_FRAGMENT = """
+#version 330
+uniform float inv_far;
+uniform bool flip;
+uniform usampler2D records;
+uniform sampler2D breaks;
+flat in uint v_rec;
+in vec2 v_uv;
+in float v_depth;
+in float v_clip;
+out uint item;
+
+float brk(int i) {
+    return texelFetch(breaks, ivec2(i % 4096, i / 4096), 0).r;
+}
+
+int locate(int off, int n, float x) {
+    int lo = 0;
+    int hi = n - 1;
+    while (lo < hi) {
+        int mid = (lo + hi + 1) / 2;
+        if (brk(off + mid) <= x) lo = mid; else hi = mid - 1;
+    }
+    return lo;
+}
+
+void main() {
+    if (v_clip < 0.0) discard;
+    gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
+    int r = int(v_rec);
+    uvec4 a = texelFetch(records, ivec2(r % 4096, 2 * (r / 4096)), 0);
+    uvec4 b = texelFetch(records, ivec2(r % 4096, 2 * (r / 4096) + 1), 0);
+    uint id;
+    if (a.x == 0u) {
+        int i = locate(int(b.x), int(a.z), v_uv.x);
+        int j = locate(int(b.y), int(a.w), v_uv.y);
+        id = a.y + uint(i) * a.w + uint(j);
+    } else {
+        int k = int(a.z);
+        float U = clamp(v_uv.x, 0.0, 1.0) * float(k);
+        float V = clamp(v_uv.y, 0.0, 1.0) * float(k);
+        int i = clamp(int(floor(U)), 0, k - 1);
+        int j = clamp(int(floor(V)), 0, k - 1 - i);
+        int up = ((U - float(i)) + (V - float(j)) >= 1.0 && i + j < k - 1) ? 1 : 0;
+        id = a.y + uint(2 * k * i - i * i + 2 * j + up);
+    }
+    bool front = gl_FrontFacing != flip;
+    item = front ? id + 1u : ((id + 1u) | 0x80000000u);
+}
+"""
+
+
 def delta_form_factors(resolution: int) -> np.ndarray:
     """Delta form factors of a hemicube tile, (R, 3R) float64, rows bottom-up as GL reads them.
 
@@ -345,10 +422,15 @@ class HemicubeRenderer:
     """
 
     def __init__(self, ctx, triangles, triangle_patch, n_patches, resolution, diagonal, *,
-                 batch: int | None = None, mirrors=None, depth: int = 1):
+                 batch: int | None = None, mirrors=None, depth: int = 1, items=None):
         """mirrors : None or (mirror_of_patch (np,) int64, [(point (3,) m, normal (3,),
-        specular)] per planar mirror): render virtual mirror worlds up to ``depth`` bounces."""
+        specular)] per planar mirror): render virtual mirror worlds up to ``depth`` bounces.
+        items : radiosity.mesh.ItemGeometry: draw whole polygons whose fragments look up their
+        patch (a few triangles instead of two per patch); ``triangles``/``triangle_patch`` are
+        then ignored."""
         self.ctx = ctx
+        if items is not None:
+            triangles = items.triangles
         self.res = int(resolution)
         self.n_patches = int(n_patches)
         self.center = triangles.reshape(-1, 3).mean(axis=0)
@@ -363,14 +445,30 @@ class HemicubeRenderer:
         self.rows = -(-self.batch // self.cols)
         self.weights = delta_form_factors(self.res)
         nt = len(self.tris)
-        data = np.zeros(nt * 3, dtype=[("pos", np.float32, 3), ("id", np.uint32)])
-        data["pos"] = self.tris.reshape(-1, 3)
-        data["id"] = np.repeat(np.asarray(triangle_patch, dtype=np.uint32), 3)
-        self.prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
-        self.vbo = ctx.buffer(data.tobytes())
+        self.textures = []
         self.ibo = ctx.buffer(reserve=max(4, 5 * 3 * nt * 4), dynamic=True)
-        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f4 1u4", "in_pos", "in_id")],
-                                    index_buffer=self.ibo, index_element_size=4)
+        if items is None:
+            data = np.zeros(nt * 3, dtype=[("pos", np.float32, 3), ("id", np.uint32)])
+            data["pos"] = self.tris.reshape(-1, 3)
+            data["id"] = np.repeat(np.asarray(triangle_patch, dtype=np.uint32), 3)
+            self.prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
+            self.vbo = ctx.buffer(data.tobytes())
+            self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f4 1u4", "in_pos", "in_id")],
+                                        index_buffer=self.ibo, index_element_size=4)
+        else:
+            data = np.zeros(nt * 3, dtype=[("pos", np.float32, 3), ("uv", np.float32, 2), ("rec", np.uint32)])
+            data["pos"] = self.tris.reshape(-1, 3)
+            data["uv"] = items.uv.reshape(-1, 2)
+            data["rec"] = np.repeat(items.record, 3)
+            self.prog = ctx.program(vertex_shader=_ITEM_VERTEX, fragment_shader=_ITEM_FRAGMENT)
+            self.vbo = ctx.buffer(data.tobytes())
+            self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f4 2f4 1u4", "in_pos", "in_uv", "in_rec")],
+                                        index_buffer=self.ibo, index_element_size=4)
+            self.textures = [self._records_texture(items.records), self._breaks_texture(items.breaks)]
+            self.textures[0].use(location=0)
+            self.textures[1].use(location=1)
+            self.prog["records"].value = 0
+            self.prog["breaks"].value = 1
         size = (self.cols * 3 * self.res, self.rows * self.res)
         self.color = ctx.renderbuffer(size, components=1, dtype="u4")
         self.depth = ctx.depth_renderbuffer(size)
@@ -392,6 +490,27 @@ class HemicubeRenderer:
         self.triangles_drawn = 0
         self.hemicubes = 0
         self._check("setup")
+
+    def _records_texture(self, records):
+        """(nr, 8) uint32 as a 4096-wide RGBA32UI texture, two texels a record, row pairs."""
+        nr = len(records)
+        rows = -(-nr // 4096)
+        img = np.zeros((2 * rows, 4096, 4), dtype=np.uint32)
+        r = np.arange(nr)
+        img[2 * (r // 4096), r % 4096] = records[:, :4]
+        img[2 * (r // 4096) + 1, r % 4096] = records[:, 4:]
+        tex = self.ctx.texture((4096, 2 * rows), 4, img.tobytes(), dtype="u4")
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        return tex
+
+    def _breaks_texture(self, breaks):
+        n = len(breaks)
+        rows = max(1, -(-n // 4096))
+        img = np.zeros(rows * 4096, dtype=np.float32)
+        img[:n] = breaks
+        tex = self.ctx.texture((4096, rows), 1, img.tobytes(), dtype="f4")
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        return tex
 
     def _check(self, where):
         err = self.ctx.error
@@ -492,5 +611,5 @@ class HemicubeRenderer:
             self.hemicubes += 1
 
     def release(self):
-        for obj in (self.fbo, self.color, self.depth, self.vao, self.ibo, self.vbo, self.prog):
+        for obj in (self.fbo, self.color, self.depth, self.vao, self.ibo, self.vbo, self.prog, *self.textures):
             obj.release()

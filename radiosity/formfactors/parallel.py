@@ -19,13 +19,14 @@ MIN_PARALLEL_ELEMENTS = 1500
 _WORKER = {}
 
 
-def _init_hemicube(triangles, tri_patch, n_patches, res, diagonal, gl, mirrors=None, depth=1):
+def _init_hemicube(triangles, tri_patch, n_patches, res, diagonal, gl, mirrors=None, depth=1,
+                   items=None):
     from .glcontext import create_context, renderer_name
     from .hemicube import HemicubeRenderer
 
     ctx, kind = create_context(gl)
     _WORKER["renderer"] = HemicubeRenderer(ctx, triangles, tri_patch, n_patches, res, diagonal,
-                                           mirrors=mirrors, depth=depth)
+                                           mirrors=mirrors, depth=depth, items=items)
     _WORKER["name"] = f"{renderer_name(ctx)} via {kind}"
 
 
@@ -52,9 +53,13 @@ def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None, clien
     builds its own GL context once and keeps it for the chunks it is given).
     specular : SpecularPatches with planar mirrors only (see `planar_mirrors`): Wallace's
     virtual mirror worlds up to ``depth`` reflections."""
-    triangles, tri_patch = mesh.patch_triangles()
+    from ..mesh import item_geometry
+
+    # whole polygons, each fragment finding its patch: ~100 triangles for a 5k-patch office
+    items = item_geometry(mesh) if mesh.items else None
+    triangles, tri_patch = (items.triangles, None) if items is not None else mesh.patch_triangles()
     mirrors = planar_mirrors(mesh, specular) if specular is not None else None
-    args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl, mirrors, depth)
+    args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl, mirrors, depth, items)
     return run_rows(_init_hemicube, _run_hemicube, args, mesh.elem_centroid, mesh.elem_normal,
                     workers=workers, progress=progress, label="hemicubes", client=client)
 
