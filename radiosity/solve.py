@@ -63,20 +63,26 @@ def patch_matrix(F, elem_patch, elem_area, visible, n_patches):
     return K
 
 
+@njit(cache=True, inline="always")
+def _row(indptr, indices, data, B, i):
+    """Row i of K times B, the three channels in one pass over the row."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for k in range(indptr[i], indptr[i + 1]):
+        j = indices[k]
+        d = data[k]
+        s0 += d * B[j, 0]
+        s1 += d * B[j, 1]
+        s2 += d * B[j, 2]
+    return s0, s1, s2
+
+
 @njit(cache=True)
 def _gs_sweep(indptr, indices, data, rho, E, B):
-    """One in-place Gauss-Seidel sweep, the three channels in one pass over each row."""
-    n = B.shape[0]
-    for i in range(n):
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            d = data[k]
-            s0 += d * B[j, 0]
-            s1 += d * B[j, 1]
-            s2 += d * B[j, 2]
+    """One in-place Gauss-Seidel sweep."""
+    for i in range(B.shape[0]):
+        s0, s1, s2 = _row(indptr, indices, data, B, i)
         B[i, 0] = E[i, 0] + rho[i, 0] * s0
         B[i, 1] = E[i, 1] + rho[i, 1] * s1
         B[i, 2] = E[i, 2] + rho[i, 2] * s2
@@ -84,22 +90,10 @@ def _gs_sweep(indptr, indices, data, rho, E, B):
 
 @njit(cache=True)
 def _matvec(indptr, indices, data, B, out):
-    """out = K B for the three channels (single-threaded: on two shared cores a thread pool
-    lost more than it gained, benchmarks/solver.py)."""
-    n = B.shape[0]
-    for i in range(n):
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            d = data[k]
-            s0 += d * B[j, 0]
-            s1 += d * B[j, 1]
-            s2 += d * B[j, 2]
-        out[i, 0] = s0
-        out[i, 1] = s1
-        out[i, 2] = s2
+    """out = K B (single-threaded: on two shared cores a thread pool lost more than it
+    gained, benchmarks/solver.py)."""
+    for i in range(B.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = _row(indptr, indices, data, B, i)
 
 
 def solve_patches(K, rho, E, area, *, tolerance=1e-4, method="gauss-seidel", max_sweeps=10_000,
