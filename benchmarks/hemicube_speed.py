@@ -180,6 +180,8 @@ def main(argv=None):
     ctx, kind = create_context()
     print(f"GL: {renderer_name(ctx)} via {kind}")
     plain = PlainHemicube(ctx, tris, tri_patch, mesh.n_patches, R, mesh.diagonal)
+    # the per-face-culled patch-triangle renderer (its internals are instrumented below); the
+    # item renderer is measured through compute_form_factors further down
     ours = HemicubeRenderer(ctx, tris, tri_patch, mesh.n_patches, R, mesh.diagonal)
 
     # warm-up: numba compilation, shader compilation, first-touch of buffers
@@ -249,6 +251,12 @@ def main(argv=None):
     # 3b: ours, full matrix, workers = 2 (separate processes). Last: compute_form_factors probes
     # the renderer with a context of its own in this process, which leaves no context current.
     settings = scene_settings(scene, hemicube=R)
+    # the product path in one process: the polygon item renderer (whole polygons drawn, each
+    # fragment finds its patch), which is what compute_form_factors uses for gridded meshes
+    t0 = time.perf_counter()
+    compute_form_factors(mesh, settings, backend="hemicube", workers=1)
+    t_items1 = time.perf_counter() - t0
+    print(f"  ours item renderer, 1 worker: {t_items1:.2f} s", file=sys.stderr)
     t0 = time.perf_counter()
     ff = compute_form_factors(mesh, settings, backend="hemicube", workers=2)
     t_w2 = time.perf_counter() - t0
@@ -259,10 +267,12 @@ def main(argv=None):
          f"{k} rows: {t_plain:.2f} s)", f"{k / t_plain:.0f}", "1"],
         [f"ours, same {k} rows interleaved, 1 process", f"{t_ours_sub / k * ne:.1f} (extrapolated)",
          f"{k / t_ours_sub:.0f}", f"{t_ours_sub / t_plain:.3f}"],
-        ["ours, full matrix, 1 process", f"{t_w1:.1f}", f"{ne / t_w1:.0f}",
-         f"{t_w1 / plain_full:.3f}"],
-        ["ours, full matrix, compute_form_factors(workers=2)", f"{t_w2:.1f}", f"{ne / t_w2:.0f}",
-         f"{t_w2 / plain_full:.3f}"],
+        ["ours, patch triangles culled per face, full matrix, 1 process", f"{t_w1:.1f}",
+         f"{ne / t_w1:.0f}", f"{t_w1 / plain_full:.3f}"],
+        ["ours, polygon item renderer, compute_form_factors(workers=1)", f"{t_items1:.1f}",
+         f"{ne / t_items1:.0f}", f"{t_items1 / plain_full:.3f}"],
+        ["ours, polygon item renderer, compute_form_factors(workers=2)", f"{t_w2:.1f}",
+         f"{ne / t_w2:.0f}", f"{t_w2 / plain_full:.3f}"],
     ]
     C.table(["renderer", "full matrix s", "hemicubes / s", "time / plain"], rows,
             title=f"Hemicube speed: office, {mesh.n_patches} patches = elements, "
