@@ -238,6 +238,11 @@ def cmd_view(args) -> int:
         viewer.screenshot(sol, args.screenshot, view=view, exposure=args.exposure,
                           false_color=args.false_color, up=scene.up)
         return 0
+    import os
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError(None, "view", "no display to open a window on (DISPLAY is not set); "
+                         "use --screenshot FILE.png, or --path V1,V2 --frames N -o DIR")
     viewer.open_viewer(sol, views=scene.views, exposure=args.exposure, false_color=args.false_color,
                        up=scene.up)
     return 0
