@@ -6,6 +6,10 @@ against a uniform reference mesh; elements, RMS error (relative to the mean) and
 uniform meshes and adaptive refinement from a coarse one. Hemicube 128, two workers.
 
     python benchmarks/adaptive.py            # about 5 minutes on two cores
+
+The Cornell box follows (sample_rooms/cornell_box), over all its visible surfaces: each element of
+a uniform reference mesh takes the value of the nearest element centroid of the same surface in
+the mesh under test; area-weighted RMS relative to the mean.
 """
 
 from __future__ import annotations
@@ -68,6 +72,40 @@ def run(scene, area, threshold, resolution=128):
     return sol, time.perf_counter() - t
 
 
+def cornell_error(sol, ref) -> float:
+    from scipy.spatial import cKDTree
+
+    vis = ~ref.hidden
+    err2, area = 0.0, 0.0
+    for sid in np.unique(ref.surface_id[vis]):
+        r = vis & (ref.surface_id == sid)
+        t = (~sol.hidden) & (sol.surface_id == sid)
+        if not t.any():
+            continue
+        _, k = cKDTree(sol.centroid[t]).query(ref.centroid[r])
+        e = sol.illuminance[t][k] - ref.illuminance[r]
+        err2 += float((ref.area[r] * e * e).sum())
+        area += float(ref.area[r].sum())
+    mean = float((ref.area[vis] * ref.illuminance[vis]).sum() / ref.area[vis].sum())
+    return float(np.sqrt(err2 / area) / mean)
+
+
+def cornell(root: Path):
+    scene = load_scene(root / "sample_rooms" / "cornell_box" / "scene.toml")
+    # areas in m2: the box is 0.55 m across
+    ref, t_ref = run(scene, 0.0001, 0.0)
+    rows = [("uniform 1e-4 m2 (reference)", ref.summary["counts"]["elements"], 0.0, t_ref)]
+    for area, th in [(0.0016, 0.0), (0.0008, 0.0), (0.0004, 0.0), (0.0032, 0.15), (0.0016, 0.15)]:
+        sol, t = run(scene, area, th)
+        label = f"uniform {area} m2" if not th else f"adaptive from {area} m2, threshold {th}"
+        rows.append((label, sol.summary["counts"]["elements"], cornell_error(sol, ref), t))
+    print("\nCornell box")
+    print("| mesh | elements | RMS error | time (s) |")
+    print("|---|---|---|---|")
+    for label, n, err, t in rows:
+        print(f"| {label} | {n} | {100 * err:.1f} % | {t:.1f} |")
+
+
 def main():
     folder = Path(tempfile.mkdtemp())
     (folder / "scene.toml").write_text(SCENE)
@@ -76,7 +114,7 @@ def main():
     E_ref = sample_floor(ref)
     ok = ~np.isnan(E_ref) & (E_ref > 0)
     rows = [("uniform 0.005 m2 (reference)", ref.summary["counts"]["elements"], 0.0, t_ref)]
-    for area, th in [(0.04, 0.0), (0.02, 0.0), (0.01, 0.0), (0.04, 0.1), (0.04, 0.05)]:
+    for area, th in [(0.04, 0.0), (0.02, 0.0), (0.01, 0.0), (0.16, 0.15), (0.16, 0.1), (0.08, 0.15), (0.04, 0.1)]:
         sol, t = run(scene, area, th)
         E = sample_floor(sol)
         m = ok & ~np.isnan(E)
@@ -87,6 +125,7 @@ def main():
     print("|---|---|---|---|")
     for label, n, err, t in rows:
         print(f"| {label} | {n} | {100 * err:.1f} % | {t:.1f} |")
+    cornell(Path(__file__).resolve().parent.parent)
 
 
 if __name__ == "__main__":

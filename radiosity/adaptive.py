@@ -1,7 +1,7 @@
 """Adaptive substructuring (Cohen, Greenberg, Immel and Brock 1986).
 
-After a solve, elements whose luminance steps by more than ``threshold`` (relative) to an
-edge neighbour are split in four (quads at their centre, triangles at their edge midpoints),
+After a solve, elements whose luminance departs from the mean of their edge neighbours by more
+than ``threshold`` (relative; a discrete Laplacian, blind to linear falloff) are split in four (quads at their centre, triangles at their edge midpoints),
 down to ``min_element_area`` and ``max_depth`` splits, within a budget of ``max_elements``.
 Only the rows of the new elements are computed; the patches, the unknowns of the solve, stay as
 they are, so each round costs a few new rows and one warm-started solve.
@@ -159,19 +159,25 @@ def hanging_vertices(corners: np.ndarray, midpoints: dict) -> np.ndarray:
 def mark_for_split(mesh: Mesh, luminance: np.ndarray, hidden: np.ndarray, depth: np.ndarray, *,
                    threshold: float, min_area: float, max_depth: int, budget: int,
                    midpoints: dict | None = None) -> np.ndarray:
-    """Elements to split: a luminance step to an edge neighbour above ``threshold`` times the
-    larger of the two (and above 0.1 % of the scene's mean luminance, so the noise of dark
-    corners does not split), whose children stay above ``min_area``; the steepest first, as
-    many as ``budget`` new elements allow (each split adds three)."""
+    """Elements to split: those whose luminance departs from the mean of their edge neighbours
+    by more than ``threshold`` (relative to the larger of the two; the scene's mean luminance
+    times 1e-3 is the floor, so dark corners do not split on noise). A discrete Laplacian: a
+    linear falloff leaves it near zero, a shadow edge or a light's peak does not, so the
+    elements go where piecewise-constant radiosity is worst. Children must stay above
+    ``min_area`` and ``max_depth``; the steepest first, as many as ``budget`` new elements allow
+    (each split adds three)."""
     i, j = edge_neighbours(mesh.elem_corners, midpoints)
     L = luminance
-    floor = 1e-3 * float(np.mean(L[~hidden])) if np.any(~hidden) else 0.0
-    step = np.abs(L[i] - L[j])
-    rel = step / np.maximum(np.maximum(L[i], L[j]), floor + 1e-300)
-    steep = (rel > threshold) & (step > floor) & ~hidden[i] & ~hidden[j]
-    score = np.zeros(mesh.n_elements)
-    np.maximum.at(score, i[steep], rel[steep])
-    ok = (score > 0) & (mesh.elem_area / 4 >= min_area) & (depth < max_depth)
+    visible = ~hidden
+    pair = visible[i] & visible[j]
+    i, j = i[pair], j[pair]
+    total = np.bincount(i, weights=L[j], minlength=mesh.n_elements)
+    count = np.bincount(i, minlength=mesh.n_elements)
+    mean = np.divide(total, count, out=L.astype(np.float64).copy(), where=count > 0)
+    floor = 1e-3 * float(np.mean(L[visible])) if np.any(visible) else 0.0
+    score = np.abs(L - mean) / np.maximum(np.maximum(L, mean), floor + 1e-300)
+    score[hidden | (count == 0)] = 0.0
+    ok = (score > threshold) & (mesh.elem_area / 4 >= min_area) & (depth < max_depth)
     cand = np.nonzero(ok)[0]
     cand = cand[np.argsort(-score[cand])]
     return np.isin(np.arange(mesh.n_elements), cand[: max(0, budget // 3)])

@@ -11,7 +11,7 @@ mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the sc
 | fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      |
 | reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      |
 
-``fine`` also refines adaptively (subdivision_threshold 0.25, down to a sixteenth of an element,
+``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
 
 The figures behind these choices are in the README (benchmarks/presets.py).
@@ -27,7 +27,7 @@ PRESETS = {
     "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3),
     "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4),
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
-                 subdivision_threshold=0.25),
+                 subdivision_threshold=0.15),
     "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6),
 }
 BACKENDS = ("auto", "hemicube", "raycast")
@@ -44,8 +44,8 @@ class Settings:
     tolerance : target relative error of B (estimated bound, infinity norm)
     specular_depth : specular bounces followed (mirror recursion, ray-tree depth)
     specular_threshold : ray-tree branches below this weight of a primary ray are dropped
-    subdivision_threshold : adaptive substructuring splits elements whose luminance steps by
-        more than this (relative) to a neighbour; 0 = off
+    subdivision_threshold : adaptive substructuring splits elements whose luminance departs by
+        more than this (relative) from the mean of their neighbours; 0 = off
     min_element_area : m2, no element is split below this; max_elements : the element budget
     max_subdivision_depth : splits of one element at most
     backend : "auto" | "hemicube" | "raycast"

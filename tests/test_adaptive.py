@@ -29,6 +29,7 @@ material = "lamp"
 #: closed room: the energy residual after refinement, as before it (ray-cast rows are unbiased;
 #: the hemicube's aliasing of a small lamp is not, and refinement moves where it samples)
 ENERGY_TOLERANCE = 0.02
+HEMICUBE_ENERGY_TOLERANCE = 0.03
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +97,35 @@ def test_energy_balance_holds_after_refinement(solved):
     for sol in (uniform, adaptive):
         e = sol.summary["energy"]
         assert abs(e["relative_residual"]) < ENERGY_TOLERANCE, e
+
+
+def test_adaptive_reaches_uniform_error_with_a_third_of_the_elements(tmp_path):
+    """The shadow scene of benchmarks/adaptive.py (a table under a small lamp): refinement from
+    a coarse mesh against a uniform mesh of 0.01 m2 elements, both against a uniform 0.005 m2
+    reference, floor illuminance on a 1 cm lattice. Measured: uniform 8 688 elements, 13.1 %;
+    adaptive from 0.16 m2 at threshold 0.15, 2 105 elements, 10.2 %."""
+    import sys
+
+    from conftest import ROOT
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import adaptive as bench
+
+    (tmp_path / "scene.toml").write_text(bench.SCENE)
+    scene = load_scene(tmp_path / "scene.toml")
+    ref, _ = bench.run(scene, 0.005, 0.0)
+    e_ref = bench.sample_floor(ref)
+    ok = ~np.isnan(e_ref) & (e_ref > 0)
+
+    def error(sol):
+        e = bench.sample_floor(sol)
+        m = ok & ~np.isnan(e)
+        return float(np.sqrt(np.mean(((e[m] - e_ref[m]) / e_ref[m].mean()) ** 2)))
+
+    uniform, _ = bench.run(scene, 0.01, 0.0)
+    adaptive, _ = bench.run(scene, 0.16, 0.15)
+    n_u, n_a = uniform.summary["counts"]["elements"], adaptive.summary["counts"]["elements"]
+    assert n_a <= n_u / 3, (n_a, n_u)
+    assert error(adaptive) <= error(uniform), (error(adaptive), error(uniform))
+    # hemicube rows alias a small bright lamp; refinement moves where they sample (measured 2.5 %)
+    assert abs(adaptive.summary["energy"]["relative_residual"]) < HEMICUBE_ENERGY_TOLERANCE

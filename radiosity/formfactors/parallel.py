@@ -15,6 +15,9 @@ import numpy as np
 
 #: below this many elements the rows are computed in this process
 MIN_PARALLEL_ELEMENTS = 1500
+#: from this many patches (at hemicube resolution 128, scaled by R^2) the hemicube draws whole
+#: polygons rather than patch triangles (benchmarks/hemicube_speed.py)
+ITEM_RENDERER_PATCHES = 2000
 
 _WORKER = {}
 
@@ -55,8 +58,12 @@ def hemicube_rows(mesh, resolution, *, workers=1, progress=False, gl=None, clien
     virtual mirror worlds up to ``depth`` reflections."""
     from ..mesh import item_geometry
 
-    # whole polygons, each fragment finding its patch: ~100 triangles for a 5k-patch office
-    items = item_geometry(mesh) if mesh.items else None
+    # whole polygons, each fragment finding its patch (~100 triangles for a 5k-patch office),
+    # where that beats drawing two triangles a patch: its cost is per pixel, the other's per
+    # triangle (office at R = 128: 2.2 against 3.3 ms a hemicube at 5071 patches, 2.0 against
+    # 1.7 ms at 1020; the crossover near 2000 patches, moving with R^2)
+    use_items = bool(mesh.items) and mesh.n_patches > ITEM_RENDERER_PATCHES * (resolution / 128) ** 2
+    items = item_geometry(mesh) if use_items else None
     triangles, tri_patch = (items.triangles, None) if items is not None else mesh.patch_triangles()
     mirrors = planar_mirrors(mesh, specular) if specular is not None else None
     args = (triangles, tri_patch, mesh.n_patches, resolution, mesh.diagonal, gl, mirrors, depth, items)
