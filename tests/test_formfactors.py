@@ -96,3 +96,42 @@ def test_hemicube_delta_form_factors_integrate_to_one():
         w = delta_form_factors(res)
         assert w.sum() == pytest.approx(1.0, abs=1e-12)
         assert np.all(w > 0)
+
+
+#: the polygon item renderer against two triangles a patch: the same rasterized rows but for
+#: pixels along patch edges that snap either way (a few 1e-3 of an entry at R = 64)
+ITEM_TOLERANCE = 5e-3
+
+
+@pytest.mark.parametrize("room", ["office", "cornell_box"])
+def test_item_renderer_matches_patch_triangles(room):
+    """Big scenes draw whole polygons whose fragments find their patch (quads: tensor
+    breakpoints; triangles: the k^2 lattice); the rows must be those of the patch triangles."""
+    from scipy.sparse import csr_matrix
+
+    from conftest import ROOT
+    from radiosity.formfactors.glcontext import create_context
+    from radiosity.formfactors.hemicube import HemicubeRenderer
+    from radiosity.mesh import item_geometry
+
+    scene = load_scene(ROOT / "sample_rooms" / room / "scene.toml")
+    area = 0.1 if room == "office" else 0.003
+    mesh = build_mesh(scene, area, area / 4)
+    tris, tri_patch = mesh.patch_triangles()
+    ctx, _ = create_context()
+    try:
+        plain = HemicubeRenderer(ctx, tris, tri_patch, mesh.n_patches, 64, mesh.diagonal)
+        items = HemicubeRenderer(ctx, None, None, mesh.n_patches, 64, mesh.diagonal,
+                                 items=item_geometry(mesh))
+        assert len(item_geometry(mesh).triangles) < len(tris) / 4
+        sel = np.linspace(0, mesh.n_elements - 1, 150).astype(int)
+        rows = []
+        for r in (plain, items):
+            ip, ind, val, _ = r.rows_for(mesh.elem_centroid[sel], mesh.elem_normal[sel])
+            rows.append(csr_matrix((val, ind, ip), shape=(len(sel), mesh.n_patches)).toarray())
+            r.release()
+        assert ctx.error == "GL_NO_ERROR"
+    finally:
+        ctx.release()
+    assert np.abs(rows[0] - rows[1]).max() < ITEM_TOLERANCE
+    assert np.abs(rows[0].sum(axis=1) - rows[1].sum(axis=1)).max() < ITEM_TOLERANCE

@@ -37,6 +37,22 @@ from .. import tolerances
 BACK_BIT = np.uint32(1 << 31)
 ID_MASK = np.uint32((1 << 31) - 1)
 
+# shared by both renderers: position, linear view depth, distance to a virtual pass's mirror
+_VERTEX_BODY = """    vec4 p = vec4(in_pos, 1.0);
+    gl_Position = mvp * p;
+    v_depth = -(view * p).z;
+    v_clip = dot(clip_plane, p);"""
+
+# shared by both renderers: the mirror clip, the linear depth, the back-face bit
+_FRAGMENT_TAIL = """    // a virtual (mirrored) pass sees only what lies in front of its mirror
+    if (v_clip < 0.0) discard;
+    // linear depth: float32 view depth is exact to ~1e-7 of the scene, where a perspective
+    // depth buffer would z-fight between a ceiling and a panel 1 cm below it
+    gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
+    // a mirrored camera is left-handed: it sees front faces wound the other way
+    bool front = gl_FrontFacing != flip;
+    item = front ? id + 1u : ((id + 1u) | 0x80000000u);"""
+
 _VERTEX = """
 #version 330
 uniform mat4 mvp;
@@ -48,10 +64,7 @@ flat out uint v_id;
 out float v_depth;
 out float v_clip;
 void main() {
-    vec4 p = vec4(in_pos, 1.0);
-    gl_Position = mvp * p;
-    v_depth = -(view * p).z;
-    v_clip = dot(clip_plane, p);
+__VERTEX_BODY__
     v_id = in_id;
 }
 """
@@ -65,14 +78,8 @@ in float v_depth;
 in float v_clip;
 out uint item;
 void main() {
-    // a virtual (mirrored) pass sees only what lies in front of its mirror
-    if (v_clip < 0.0) discard;
-    // linear depth: float32 view depth is exact to ~1e-7 of the scene, where a perspective
-    // depth buffer would z-fight between a ceiling and a panel 1 cm below it
-    gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
-    // a mirrored camera is left-handed: it sees front faces wound the other way
-    bool front = gl_FrontFacing != flip;
-    item = front ? v_id + 1u : ((v_id + 1u) | 0x80000000u);
+    uint id = v_id;
+__FRAGMENT_TAIL__
 }
 """
 
@@ -90,10 +97,7 @@ out vec2 v_uv;
 out float v_depth;
 out float v_clip;
 void main() {
-    vec4 p = vec4(in_pos, 1.0);
-    gl_Position = mvp * p;
-    v_depth = -(view * p).z;
-    v_clip = dot(clip_plane, p);
+__VERTEX_BODY__
     v_uv = in_uv;
     v_rec = in_rec;
 }
@@ -129,8 +133,6 @@ int locate(int off, int n, float x) {
 }
 
 void main() {
-    if (v_clip < 0.0) discard;
-    gl_FragDepth = clamp(v_depth * inv_far, 0.0, 1.0);
     int r = int(v_rec);
     uvec4 a = texelFetch(records, ivec2(r % 4096, 2 * (r / 4096)), 0);
     uvec4 b = texelFetch(records, ivec2(r % 4096, 2 * (r / 4096) + 1), 0);
@@ -148,10 +150,13 @@ void main() {
         int up = ((U - float(i)) + (V - float(j)) >= 1.0 && i + j < k - 1) ? 1 : 0;
         id = a.y + uint(2 * k * i - i * i + 2 * j + up);
     }
-    bool front = gl_FrontFacing != flip;
-    item = front ? id + 1u : ((id + 1u) | 0x80000000u);
+__FRAGMENT_TAIL__
 }
 """
+
+
+_VERTEX, _ITEM_VERTEX = (v.replace("__VERTEX_BODY__", _VERTEX_BODY) for v in (_VERTEX, _ITEM_VERTEX))
+_FRAGMENT, _ITEM_FRAGMENT = (f.replace("__FRAGMENT_TAIL__", _FRAGMENT_TAIL) for f in (_FRAGMENT, _ITEM_FRAGMENT))
 
 
 def delta_form_factors(resolution: int) -> np.ndarray:
