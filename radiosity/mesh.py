@@ -414,6 +414,20 @@ def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, p
     out.patch_info.append(np.tile([surface, material, polygon], (len(patches), 1)))
 
 
+def element_edges(corners: np.ndarray):
+    """Every element edge as (lo (m,), hi (m,), owner (m,)) int64: its two vertex indices,
+    lo < hi, and the element it belongs to; corners (ne, 4) with -1 for a triangle's 4th."""
+    quad = corners[:, 3] >= 0
+    last = np.where(quad, corners[:, 3], corners[:, 2])
+    starts = [corners[:, 0], corners[:, 1], corners[:, 2], last]
+    ends = [corners[:, 1], corners[:, 2], last, corners[:, 0]]
+    keep = [np.ones(len(corners), bool)] * 2 + [quad, np.ones(len(corners), bool)]
+    lo = np.concatenate([np.minimum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
+    hi = np.concatenate([np.maximum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
+    owner = np.concatenate([np.nonzero(k)[0] for k in keep])
+    return lo, hi, owner
+
+
 def _triangulate(poly: np.ndarray) -> list:
     """Ear-clipping triangulation of a simple planar polygon (k, 3) -> list of (3, 3)."""
     if len(poly) == 3:

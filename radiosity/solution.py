@@ -66,23 +66,14 @@ class Solution:
         return (self.radiosity @ LUMINOUS) / np.pi
 
     def vertex_values(self, values: np.ndarray) -> np.ndarray:
-        """Interpolate element values (ne, ...) to vertices by area-weighted averaging over the
-        elements sharing each vertex (vertices are shared only within a planar polygon, so
-        creases between walls stay sharp). Hidden elements do not contribute."""
-        corners = self.elem_corners
-        w = self.area * ~self.hidden
-        flat = values.reshape(len(values), -1)
-        acc = np.zeros((len(self.vertices), flat.shape[1]))
-        wsum = np.zeros(len(self.vertices))
-        for k in range(4):
-            idx = corners[:, k]
-            ok = idx >= 0
-            np.add.at(acc, idx[ok], flat[ok] * w[ok, None])
-            np.add.at(wsum, idx[ok], w[ok])
-        out = np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0)
-        for v, a, b in self.hanging:  # in creation order: a T-vertex may sit on a T-vertex's edge
-            out[v] = 0.5 * (out[a] + out[b])
-        return out.reshape((len(self.vertices),) + values.shape[1:])
+        """Element values (ne, ...) interpolated to the vertices (nv, ...) for display: the
+        area-weighted average of the visible elements around a vertex, a bounded linear
+        extrapolation on the outline of a polygon's visible part, T-vertices along their edge
+        (`radiosity.reconstruct`)."""
+        from .reconstruct import vertex_values
+
+        return vertex_values(self.vertices, self.elem_corners, self.area, self.hidden,
+                             self.hanging, values)
 
     def save(self, out_dir) -> None:
         out = Path(out_dir)

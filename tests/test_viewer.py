@@ -16,6 +16,7 @@ import pytest
 from conftest import ROOT
 from radiosity import viewer
 from radiosity.errors import InputError
+from radiosity.reconstruct import EXTRAPOLATION_MARGIN
 from radiosity.export import display_colors
 
 CORNELL = ROOT / "sample_rooms" / "cornell_box" / "scene.toml"
@@ -28,9 +29,13 @@ WALL_MARGIN = 40.0
 #: its corners (VTK interpolates the 8-bit sRGB codes); it may differ from that by this many codes
 #: (rounding, and the gradient over the half pixel between the centroid and the pixel centre)
 PIXEL_CODES = 2
-#: averaged over a wall, the luminance decoded from those pixels is that of the wall's elements
-#: within this fraction (the vertex averaging smooths the noisy draft solution, keeping its mean)
-WALL_LUMINANCE_REL = 0.15
+#: averaged over a wall, the luminance decoded from those pixels is that decoded from the tone
+#: curve of the display's vertex interpolation at those points within this fraction
+DECODED_REL = 0.03
+#: and that of the wall's elements within this one: the display is smooth where the elements
+#: step, and on a wall's outline it extrapolates the falloff into the corner (the top rows of
+#: the draft back wall, 0.44-0.55 m, fall from 950 to 250 lux in the converged solution)
+WALL_LUMINANCE_REL = 0.3
 
 
 def _gl_available() -> bool:
@@ -160,18 +165,25 @@ def test_pixel_at_a_centroid_is_the_tone_curve_of_its_luminance(cornell, tmp_pat
         at = corners[[0, 2]] if corners[3] >= 0 else corners[:3]
         expected = vertex[at].mean(axis=0)
         assert np.all(np.abs(got[e] - expected) <= PIXEL_CODES), (e, got[e], expected)
-        # and so within the tone curve of the elements around it
-        near = _neighbours(sol, e)
-        lo = viewer.tone_map(linear[near].min(axis=0), exposure).astype(int)
-        hi = viewer.tone_map(linear[near].max(axis=0), exposure).astype(int)
+        # and so within the tone curve of the elements around it, widened on a wall's outline
+        # by the extrapolation its vertices may take there (radiosity.reconstruct)
+        near = np.unique(np.concatenate([_neighbours(sol, n) for n in _neighbours(sol, e)]))
+        lo, hi = linear[near].min(axis=0), linear[near].max(axis=0)
+        margin = EXTRAPOLATION_MARGIN * (hi - lo)
+        lo = viewer.tone_map(np.maximum(lo - margin, 0.0), exposure).astype(int)
+        hi = viewer.tone_map(hi + margin, exposure).astype(int)
         assert np.all(got[e] >= lo - PIXEL_CODES) and np.all(got[e] <= hi + PIXEL_CODES), (e, got[e], lo, hi)
     assert np.all(got[chosen] < 250)  # nothing clipped: the luminance comes back through the curve
     pixel_lum = (viewer.srgb_to_linear(got) @ viewer.LUMINOUS) / exposure
     for name, ids in walls.items():
         sel = chosen[np.isin(sol.surface_id[chosen], ids)]
         assert len(sel) >= 5, name
-        wall = np.average(sol.luminance[sel], weights=sol.area[sel])
+        shown = np.array([(vertex[sol.elem_corners[e][[0, 2]]] if sol.elem_corners[e][3] >= 0
+                           else vertex[sol.elem_corners[e][:3]]).mean(axis=0) for e in sel])
+        shown = (viewer.srgb_to_linear(np.rint(shown)) @ viewer.LUMINOUS) / exposure
         seen = np.average(pixel_lum[sel], weights=sol.area[sel])
+        assert seen == pytest.approx(np.average(shown, weights=sol.area[sel]), rel=DECODED_REL), name
+        wall = np.average(sol.luminance[sel], weights=sol.area[sel])
         assert seen == pytest.approx(wall, rel=WALL_LUMINANCE_REL), name
 
 

@@ -1,0 +1,152 @@
+"""Vertex values for display: from piecewise-constant element values to a continuous field.
+
+Radiosity gives one value per element (its average). The display (walkthrough, VTK export, the
+ray tracer's smooth shading) interpolates vertex values across each element, so the vertex
+values decide how faithful the picture is.
+
+* An *interior* vertex, surrounded by visible elements, takes their area-weighted average: for
+  a field linear over the elements around it this is its value there.
+* A vertex on the *outline* of the visible part of a polygon (its edges, corners, the footprint
+  of a box standing on it) has elements on one side only, and their average is the value half
+  an element inwards: a wall darkening into a corner would be shown too bright along the
+  corner, by half an element's change. Such a vertex takes the value at the vertex of a
+  least-squares plane through the element values around it (the elements touching it and
+  their vertex neighbours, values at centroids); the plane is bounded to the range of those
+  values widened by half of it on either side (and kept >= 0 where they are), so a peak next
+  to an edge cannot shoot far past what was computed.
+* A T-vertex of adaptive refinement (``hanging`` rows (vertex, a, b)) is interpolated along the
+  unsplit edge a-b, so the two sides of the edge agree and there is no seam.
+
+Vertices are shared only within a planar polygon, so creases between walls stay sharp.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mesh import element_edges
+
+#: how far past the range of the stencil's values an extrapolated outline vertex may go,
+#: as a fraction of that range
+EXTRAPOLATION_MARGIN = 0.5
+
+
+def vertex_values(vertices: np.ndarray, corners: np.ndarray, area: np.ndarray,
+                  hidden: np.ndarray, hanging: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Vertex values (nv, ...) from element values ``values`` (ne, ...).
+
+    vertices (nv, 3) m; corners (ne, 4) int64 (-1 = triangle); area (ne,) m2; hidden (ne,) bool
+    (excluded: they are never seen); hanging (h, 3) int64 rows (vertex, a, b) in creation order.
+    """
+    flat = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
+    nv = len(vertices)
+    visible = ~np.asarray(hidden, dtype=bool)
+    w = area * visible
+    acc = np.zeros((nv, flat.shape[1]))
+    wsum = np.zeros(nv)
+    for k in range(4):
+        idx = corners[:, k]
+        ok = idx >= 0
+        np.add.at(acc, idx[ok], flat[ok] * w[ok, None])
+        np.add.at(wsum, idx[ok], w[ok])
+    out = np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0)
+
+    outline = outline_vertices(corners, visible, hanging, nv)
+    if outline.any():
+        _extrapolate(out, outline, vertices, corners, visible, flat)
+    for v, a, b in hanging:  # in creation order: a T-vertex may sit on a T-vertex's edge
+        out[v] = 0.5 * (out[a] + out[b])
+    return out.reshape((nv,) + np.shape(values)[1:])
+
+
+def outline_vertices(corners: np.ndarray, visible: np.ndarray, hanging: np.ndarray,
+                     nv: int) -> np.ndarray:
+    """(nv,) bool: vertices on an edge that has visible elements on one side only.
+
+    An edge of an unsplit element that its split neighbour meets as two half edges (a T-junction,
+    from ``hanging``) has elements on both sides, and so do its half edges."""
+    lo, hi, owner = element_edges(corners)
+    keep = visible[owner]
+    lo, hi = lo[keep], hi[keep]
+    key = lo.astype(np.int64) * nv + hi
+    uniq, count = np.unique(key, return_counts=True)
+    used = set(uniq.tolist())
+    single = uniq[count == 1]
+    if len(single) == 0:
+        return np.zeros(nv, dtype=bool)
+    parent, children = {}, {}
+    for m, a, b in np.asarray(hanging, dtype=np.int64).reshape(-1, 3).tolist():
+        whole = min(a, b) * nv + max(a, b)
+        halves = (min(a, m) * nv + max(a, m), min(m, b) * nv + max(m, b))
+        children[whole] = halves
+        for h in halves:
+            parent[h] = whole
+
+    def covered(e) -> bool:
+        x = e
+        while x in parent:  # a half edge whose whole edge (or an ancestor) is an element's
+            x = parent[x]
+            if x in used:
+                return True
+        stack = list(children.get(e, ()))
+        while stack:  # a whole edge whose halves (or their halves) are elements'
+            x = stack.pop()
+            if x in used:
+                return True
+            stack.extend(children.get(x, ()))
+        return False
+
+    outline = np.zeros(nv, dtype=bool)
+    for e in single.tolist():
+        if parent or children:
+            if covered(e):
+                continue
+        outline[e // nv] = True
+        outline[e % nv] = True
+    return outline
+
+
+def _extrapolate(out, outline, vertices, corners, visible, flat) -> None:
+    """Replace ``out`` at outline vertices by the bounded least-squares plane (in place)."""
+    ne = len(corners)
+    quad = corners[:, 3] >= 0
+    n_corner = np.where(quad, 4, 3)
+    rows = np.repeat(np.arange(ne), 4)
+    cols = corners.ravel()
+    ok = (cols >= 0) & np.repeat(visible, 4)
+    rows, cols = rows[ok], cols[ok]
+    # vertex -> elements (CSR)
+    order = np.argsort(cols, kind="stable")
+    v_sorted, e_sorted = cols[order], rows[order]
+    start = np.searchsorted(v_sorted, np.arange(len(vertices) + 1))
+    filled = np.maximum(n_corner, 1)
+    centroid = np.zeros((ne, 3))
+    for k in range(4):
+        idx = np.where(corners[:, k] >= 0, corners[:, k], corners[:, 0])
+        use = (corners[:, k] >= 0)[:, None]
+        centroid += np.where(use, vertices[idx], 0.0)
+    centroid /= filled[:, None]
+
+    for v in np.flatnonzero(outline):
+        ring = e_sorted[start[v]:start[v + 1]]
+        if len(ring) == 0:
+            continue
+        verts = corners[ring].ravel()
+        verts = np.unique(verts[verts >= 0])
+        stencil = np.unique(np.concatenate([e_sorted[start[u]:start[u + 1]] for u in verts]))
+        if len(stencil) < 3:
+            continue
+        x = centroid[stencil] - vertices[v]
+        # two in-plane axes from the spread of the centroids
+        _, s, vt = np.linalg.svd(x - x.mean(0), full_matrices=False)
+        if s[1] <= 1e-9 * max(s[0], 1e-300):
+            continue  # collinear centroids: no plane to fit, keep the average
+        A = np.column_stack([np.ones(len(stencil)), x @ vt[0], x @ vt[1]])
+        y = flat[stencil]
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        value = coef[0]
+        lo, hi = y.min(0), y.max(0)
+        margin = EXTRAPOLATION_MARGIN * (hi - lo)
+        value = np.clip(value, lo - margin, hi + margin)
+        value = np.where(lo >= 0, np.maximum(value, 0.0), value)
+        out[v] = value
