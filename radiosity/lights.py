@@ -152,6 +152,20 @@ def element_points(mesh, per_side: int = 2):
     return pts.reshape(-1, 3), n * n
 
 
+def uncovered_weights(points, normals, intersector, offset: float, k: int) -> np.ndarray:
+    """(m,) weights averaging k consecutive points per element over those not covered by
+    a solid standing on the surface (the ray along the normal meets a back face first: the
+    point lies under a box or inside a wall that touches the surface). An element straddling a
+    box's footprint then takes the light of its visible part, not a mix with the dark under the
+    box; an element covered at every point gets plain weights (it is hidden anyway)."""
+    hits = intersector.intersect(points + offset * normals, normals)
+    free = ~(hits.hit & hits.backface)
+    w = free.reshape(-1, k).astype(np.float64)
+    n = w.sum(axis=1, keepdims=True)
+    w = np.where(n > 0, w / np.maximum(n, 1), 1.0 / k)
+    return w.ravel()
+
+
 def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mirrors=(),
                    visibility=None, skip=None) -> np.ndarray:
     """Direct irradiance of each source on each element, averaged over sample points, including
@@ -166,12 +180,13 @@ def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mir
     normals = np.repeat(mesh.elem_normal, k, axis=0)
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
     out = np.zeros((len(sources), mesh.n_elements))
+    weights = uncovered_weights(pts, normals, intersector, offset, k)
     for i, src in enumerate(sources):
         h = point_irradiance(src, pts, normals, intersector, offset, visibility=visibility)
         if mirrors:
             h = h + image_irradiance(src, pts, normals, mirrors, intersector, offset,
                                      visibility=visibility)
-        h = h.reshape(-1, k).mean(axis=1)
+        h = (h * weights).reshape(-1, k).sum(axis=1)
         out[i] = np.where(hidden | (skip if skip is not None else False), 0.0, h)
     return out
 

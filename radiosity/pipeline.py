@@ -97,15 +97,21 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
+    emitters, emit_direct, emitter_info = _emitter_plan(scene, mesh, spec)
+    if emitters:
+        with timer.stage("emitter_light"):
+            emit_direct, emitter_info["cached"] = _emitter_direct_cached(
+                mesh, emitters, ff.hidden, use_cache, cache_folder)
+        say(f"emitter light: {len(emitters)} emitting polygons by shadow rays")
     with timer.stage("solve"):
-        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings)
+        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
     refinement = None
     hanging = np.zeros((0, 3), dtype=np.int64)
     if settings.subdivision_threshold > 0:
         with timer.stage("adaptive"):
-            mesh, ff, direct, result, H, B, hanging, refinement = _refine(
-                scene, mesh, ff, direct, result, B, settings, spec, sources, backend, workers,
-                gl, rho_m, emit_m, say)
+            mesh, ff, direct, emit_direct, result, H, B, hanging, refinement = _refine(
+                scene, mesh, ff, direct, emit_direct, emitters, result, B, settings, spec,
+                sources, backend, workers, gl, rho_m, emit_m, say)
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -141,12 +147,14 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    "converged": result.converged, "tolerance": settings.tolerance},
         "energy": balance,
         "adaptive": refinement,
+        "emitters": emitter_info,
         "luminaires": [{"name": s.name, "lumens": s.lumens, "scale": s.scale.tolist(),
                         "direct_cached": c} for s, c in zip(sources, direct_cached)],
         "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
-                   + (["direct_light"] if sources else []) + ["solve"]
+                   + (["direct_light"] if sources else [])
+                   + (["emitter_light"] if emitters else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
-                   "skipped": _skipped(scene)},
+                   "skipped": _skipped(scene, emitter_info)},
         "timings": timer.stages,
     }
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
@@ -201,8 +209,70 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
     return out, cached
 
 
-def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings):
-    """Patch system from the element rows, solved; returns (SolveResult, H (ne, 3), B (ne, 3))."""
+def _emitter_plan(scene, mesh, spec):
+    """Whether the emitters' direct light is cast by shadow rays (radiosity.emitters): returns
+    (emitting polygons or [], None, the summary's "emitters" record)."""
+    from . import emitters as em
+
+    if not any(np.any(np.asarray(m.emittance) > 0) for m in scene.materials):
+        return [], None, {"method": "none", "reason": "no emitting surfaces"}
+    if spec is not None:
+        return [], None, {"method": "form_factors",
+                          "reason": "mirrors or panes: the extended form factors carry the "
+                                    "emitters' light, by way of them too"}
+    polygons = em.emitting_polygons(scene)
+    if not em.all_small(polygons, float(mesh.elem_area.sum())):
+        return [], None, {"method": "form_factors", "polygons": len(polygons),
+                          "reason": f"an emitting polygon covers more than "
+                                    f"{100 * em.SMALL_EMITTER_FRACTION:g} % of the scene's area: "
+                                    f"the hemicube resolves it"}
+    rays = em.ray_count(mesh, polygons)
+    if rays > em.RAY_BUDGET:
+        return [], None, {"method": "form_factors", "polygons": len(polygons),
+                          "reason": f"{rays} shadow rays is over the budget of {em.RAY_BUDGET}"}
+    return polygons, None, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
+                            "points_per_element": em.POINTS_PER_SIDE ** 2,
+                            "samples_per_polygon": em.VISIBILITY_SAMPLES}
+
+
+def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder, engine=None):
+    """(ne, 3) lux from `radiosity.emitters.emitter_direct`, cached by mesh and emitters."""
+    import hashlib
+
+    from . import emitters as em
+
+    h = hashlib.sha256(f"emitters-v1:{ff_cache.mesh_digest(mesh)}:{em.POINTS_PER_SIDE}:"
+                       f"{em.VISIBILITY_SAMPLES}".encode())
+    h.update(np.ascontiguousarray(hidden).tobytes())
+    for e in emitters:
+        for a in (e.outline, e.emittance, e.points):
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    key = h.hexdigest()
+    if use_cache:
+        arr = ff_cache.load_array(key, cache_folder)
+        if arr is not None and arr.shape == (mesh.n_elements, 3):
+            return arr, True
+    if engine is None:
+        from raytrace.intersect import Intersector
+
+        engine = Intersector(mesh.patch_triangles()[0])
+    out = em.emitter_direct(mesh, emitters, engine, hidden)
+    if use_cache:
+        ff_cache.store_array(key, out, cache_folder)
+    return out, False
+
+
+def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct=None):
+    """Patch system from the element rows, solved; returns (SolveResult, H (ne, 3), B (ne, 3)).
+
+    With ``emit_direct`` (ne, 3) lux, the emitters' direct light computed by shadow rays, the
+    system is solved for the reflected radiosity B - E (the form factors carry no emitted
+    light) and B = E + rho H with H = F (B - E) + direct + emit_direct.
+    """
+    if emit_direct is not None:
+        zero = np.zeros_like(emit_m)
+        result, H, _ = _solve_system(mesh, ff, direct + emit_direct, rho_m, zero, spec, settings)
+        return result, H, emit_m[mesh.elem_material] + rho_m[mesh.elem_material] * H
     visible = ~ff.hidden
     K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, visible, mesh.n_patches)
     w = mesh.elem_area * visible
@@ -226,8 +296,8 @@ def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings):
     return result, H, B
 
 
-def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend, workers, gl,
-            rho_m, emit_m, say):
+def _refine(scene, mesh, ff, direct, emit_direct, emitters, result, B, settings, spec, sources,
+            backend, workers, gl, rho_m, emit_m, say):
     """Adaptive substructuring rounds (radiosity.adaptive): split, new rows, re-solve."""
     from dataclasses import replace
 
@@ -241,7 +311,10 @@ def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend
     start = mesh.n_elements
     rounds = []
     while True:
-        split = mark_for_split(mesh, B @ LUMINOUS, ff.hidden, depth,
+        emitted = emit_m[mesh.elem_material] @ LUMINOUS
+        w = mesh.elem_area * ~ff.hidden
+        scale = float((w * ((B @ LUMINOUS) - emitted)).sum() / max(w.sum(), 1e-300)) / np.pi
+        split = mark_for_split(mesh, (B @ LUMINOUS) / np.pi, ff.hidden, depth, scale=scale,
                                threshold=settings.subdivision_threshold,
                                min_area=settings.min_element_area,
                                max_depth=settings.max_subdivision_depth,
@@ -276,6 +349,9 @@ def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend
             for src, h in zip(sources, per):
                 new_direct += h[:, None] * src.scale[None, :]
         direct = np.concatenate([direct[kept_old], new_direct])[order_rows]
+        if emit_direct is not None:
+            new_emit, _ = _emitter_direct_cached(sub, emitters, ff_new.hidden, False, None)
+            emit_direct = np.concatenate([emit_direct[kept_old], new_emit])[order_rows]
         child_depth = np.empty(new_mesh.n_elements, dtype=np.int64)
         child_depth[~new] = depth[kept_old]
         child_depth[new] = depth[parent[new]] + 1
@@ -283,20 +359,23 @@ def _refine(scene, mesh, ff, direct, result, B, settings, spec, sources, backend
         ff = FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=ff.backend,
                          renderer=ff.renderer, stats=ff.stats)
         mesh = new_mesh
-        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings)
+        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
         rounds.append({"split": int(split.sum()), "elements": mesh.n_elements,
                        "sweeps": result.iterations})
         say(f"adaptive: split {int(split.sum())} elements -> {mesh.n_elements}")
+    total = direct if emit_direct is None else direct + emit_direct
     H = gather_elements(ff.matrix, result.B, rho_m[mesh.elem_material], emit_m[mesh.elem_material],
-                        ~ff.hidden, direct=direct)[0]
+                        ~ff.hidden, direct=total)[0]
     hanging = hanging_vertices(mesh.elem_corners, midpoints)
     info = {"rounds": rounds, "elements_before": start, "elements_after": mesh.n_elements,
             "hanging_vertices": int(len(hanging))}
-    return mesh, ff, direct, result, H, B, hanging, info
+    return mesh, ff, direct, emit_direct, result, H, B, hanging, info
 
 
-def _skipped(scene) -> dict:
+def _skipped(scene, emitter_info=None) -> dict:
     skipped = {}
+    if emitter_info is not None and emitter_info.get("method") != "shadow_rays":
+        skipped["emitter_light"] = emitter_info.get("reason", "")
     if not scene.luminaires:
         skipped["direct_light"] = "no luminaires in the scene"
     if not any(m.is_specular for m in scene.materials):

@@ -14,8 +14,8 @@ HIDDEN_BACKFACE_FRACTION = 0.5
 #: solid meet (a pixel or two of a hemicube): the row is renormalized; above it they are the
 #: black back of a one-sided surface, which absorbs
 CRACK_BACKFACE_FRACTION = 0.01
-#: an element whose row sums to less than this sees nothing at all (the bottom of a box standing
-#: on the floor looks out of the room): it is hidden too
+#: an element whose row sums to less than this sees nothing at all: with a solid behind it (the
+#: bottom of a box standing on the floor looks out of the room) it is hidden too
 HIDDEN_EMPTY_ROW = 1e-6
 #: a polygon edge this close to another surface's plane (times the scene diagonal) imprints its
 #: line on that surface's mesh: furniture standing on a floor, a panel mounted 1 cm under a

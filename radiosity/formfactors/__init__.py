@@ -41,19 +41,44 @@ class FormFactors:
     stats: dict = field(default_factory=dict)
 
 
-def classify_hidden(matrix, back):
+def backs_inside_solids(mesh, elements: np.ndarray) -> np.ndarray:
+    """(len(elements),) bool: whether a ray from each element's centroid backwards (against its
+    normal) meets a back face first, i.e. the element's back lies inside a solid (the bottom of
+    a box standing on the floor looks out of the room, and behind it is the box). A floor under
+    the open sky has nothing behind it."""
+    from raytrace.intersect import Intersector
+
+    if len(elements) == 0:
+        return np.zeros(0, dtype=bool)
+    engine = Intersector(mesh.patch_triangles()[0])
+    n = mesh.elem_normal[elements]
+    offset = tolerances.SURFACE_OFFSET * mesh.diagonal
+    hits = engine.intersect(mesh.elem_centroid[elements] - offset * n, -n)
+    return hits.hit & hits.backface
+
+
+def classify_hidden(matrix, back, mesh=None):
     """Hidden elements, and the matrix with their rows zeroed.
 
     An element seeing mostly back faces lies under or inside a solid (the floor under a
-    cabinet), one that sees nothing at all looks out of the scene through a touching surface
-    (the cabinet's bottom): both are hidden. A few back faces seen from a visible element are the
+    cabinet), one that sees nothing at all and has a solid behind it looks out of the scene
+    through a touching surface (the cabinet's bottom): both are hidden. (Without ``mesh``, every
+    element that sees nothing is taken to be the second kind.) A few back faces seen from a visible element are the
     black back of a one-sided surface and absorb what reaches them, unless they are so few that
     they are a crack in a closed solid (below tolerances.CRACK_BACKFACE_FRACTION), which the row
     is renormalized over. (The mesher cuts floors along the footprints of axis-aligned furniture,
     so elements half under a solid are rare.)
     """
     rows = np.asarray(matrix.sum(axis=1)).ravel()
-    hidden = (back >= tolerances.HIDDEN_BACKFACE_FRACTION) | (rows < tolerances.HIDDEN_EMPTY_ROW)
+    empty = rows < tolerances.HIDDEN_EMPTY_ROW
+    hidden = back >= tolerances.HIDDEN_BACKFACE_FRACTION
+    if mesh is not None:
+        # an empty row under the open sky (a floor with nothing around it) still takes direct
+        # light: only an element whose back lies inside a solid is hidden for seeing nothing
+        look = np.flatnonzero(empty & ~hidden)
+        empty = np.zeros_like(empty)
+        empty[look] = backs_inside_solids(mesh, look)
+    hidden = hidden | empty
     # a pixel or two of back faces is a crack where two faces of a solid meet with different
     # subdivisions (a T-junction): the solid is closed, so spread that bit over the row
     crack = back < tolerances.CRACK_BACKFACE_FRACTION
@@ -143,7 +168,7 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
     else:
         raise ValueError(f"unknown form-factor backend {backend!r}")
     matrix = csr_matrix((values, indices, indptr), shape=(mesh.n_elements, mesh.n_patches))
-    hidden, matrix = classify_hidden(matrix, back)
+    hidden, matrix = classify_hidden(matrix, back, mesh)
     stats["seconds"] = time.perf_counter() - start
     stats["workers"] = workers
     return FormFactors(matrix=matrix, back_fraction=back, hidden=hidden, backend=backend,

@@ -1,0 +1,182 @@
+"""Direct light from emitting surfaces onto elements: the exact unoccluded form factor of each
+emitting polygon, times the fraction of it that shadow rays find visible.
+
+A hemicube sees a small bright emitter (the Cornell box's light, a luminous panel far away) as a
+handful of pixels, so each receiver's share of it is off by the pixels its outline happens to
+cover: several per cent per element, and a bias in the total, since the errors of a regular mesh
+are correlated. Ray-cast rows are noisy the same way. The first bounce from emitters carries most
+of the light and all of its sharpest gradients, so it is computed here as the luminaires' is
+(`radiosity.lights`):
+
+    H_e = E_q * (1 / M) sum_points F(x, q) * V(x, q)
+
+* F(x, q): the point-to-polygon form factor by Lambert's contour integral, exact at any
+  distance (no 1 / r^2 blow-up next to the emitter), the polygon clipped to the receiver's
+  hemisphere first (`radiosity.formfactors.analytic.point_to_polygon`);
+* V(x, q): visibility, sum_k g_k v_k / sum_k g_k over K stratified points of the polygon, g_k the
+  unoccluded point-to-point kernel cos cos / d^2 dA and v_k a shadow ray (1 = unblocked);
+* M stratified points per element (`radiosity.lights.element_points`), so a penumbra across an
+  element is averaged over it; points under a solid standing on the element are left out of
+  its average (`radiosity.lights.uncovered_weights`).
+
+The radiosity system then solves for the *reflected* radiosity R = B - E, with source
+rho * (direct light of luminaires and emitters), and B = E + R: the form factors carry only
+reflected light, which is smooth. Scenes with mirrors or panes keep the emitters in the form
+factors, whose extended rows also carry the emitters' light by way of the mirrors, and so do
+scenes with a large emitter (see SMALL_EMITTER_FRACTION).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances
+
+#: stratified points per element side (M = 4 points) and shadow-ray targets per emitting polygon
+POINTS_PER_SIDE = 2
+VISIBILITY_SAMPLES = 64
+#: beyond this many shadow rays the emitters stay in the form factors (a large emitting mesh)
+RAY_BUDGET = 200_000_000
+#: emitters are cast by shadow rays when each emitting polygon is at most this fraction of the
+#: scene's surface area: a large one (a luminous ceiling, a furnace room's walls) fills many
+#: hemicube pixels and is no aliasing problem, and 64 targets over it would resolve its
+#: shadows coarsely
+SMALL_EMITTER_FRACTION = 0.02
+
+
+@dataclass(frozen=True)
+class EmittingPolygon:
+    """One emitting polygon: outline (k, 3) m counter-clockwise from its lit side, unit normal
+    (3,), emittance (3,) lm/m2, and its visibility targets: points (K, 3) m and areas (K,) m2."""
+
+    outline: np.ndarray
+    normal: np.ndarray
+    emittance: np.ndarray
+    points: np.ndarray
+    areas: np.ndarray
+
+
+def emitting_polygons(scene, *, samples: int = VISIBILITY_SAMPLES, seed: int = 0) -> list:
+    """The scene's emitting polygons (emittance > 0), each with ``samples`` stratified targets."""
+    from .mesh import _triangulate
+    from .scene import polygon_normal_area
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for s in scene.surfaces:
+        for poly, mid in zip(s.polygons, s.material_ids):
+            emit = np.asarray(scene.materials[mid].emittance, dtype=np.float64)
+            if not np.any(emit > 0):
+                continue
+            poly = np.asarray(poly, dtype=np.float64)
+            normal, _ = polygon_normal_area(poly)
+            pts, areas = _stratified_points(_triangulate(poly), samples, rng)
+            out.append(EmittingPolygon(outline=poly, normal=normal, emittance=emit,
+                                       points=pts, areas=areas))
+    return out
+
+
+def all_small(emitters, scene_area: float) -> bool:
+    """Whether every emitting polygon is at most SMALL_EMITTER_FRACTION of ``scene_area`` m2."""
+    return all(float(e.areas.sum()) <= SMALL_EMITTER_FRACTION * scene_area for e in emitters)
+
+
+def _stratified_points(triangles, samples: int, rng):
+    """About ``samples`` points over triangles, each triangle getting a share by area, as jittered
+    points on its n x n similar sub-triangles. Returns (points (K, 3), areas (K,) m2)."""
+    tri = np.array(triangles, dtype=np.float64).reshape(-1, 3, 3)
+    tri_area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    pts, areas = [], []
+    for t, a in zip(tri, tri_area):
+        if a <= 0:
+            continue
+        n = max(1, int(round(math.sqrt(samples * a / tri_area.sum()))))
+        for i in range(n):
+            for j in range(n - i):
+                for upper in (False, True):
+                    if upper and i + j >= n - 1:
+                        continue
+                    # a random point in the sub-triangle (i, j, upper) of the n x n lattice
+                    r1, r2 = rng.random(2)
+                    if r1 + r2 > 1:
+                        r1, r2 = 1 - r1, 1 - r2
+                    if upper:
+                        u, v = (i + 1 - r1) / n, (j + 1 - r2) / n
+                    else:
+                        u, v = (i + r1) / n, (j + r2) / n
+                    pts.append(t[0] + u * (t[1] - t[0]) + v * (t[2] - t[0]))
+                    areas.append(a / (n * n))
+    return np.array(pts), np.array(areas)
+
+
+def point_factors(points: np.ndarray, normals: np.ndarray, emitter: EmittingPolygon) -> np.ndarray:
+    """(m,) unoccluded form factors from points (m, 3) m with unit normals (m, 3) to the
+    emitter (Lambert's contour integral over the polygon clipped to each point's hemisphere,
+    `radiosity.formfactors.analytic.point_to_polygon`); 0 behind it: it emits from its front."""
+    from .formfactors.analytic import point_to_polygon
+
+    if len(points) == 0:
+        return np.zeros(0)
+    return point_to_polygon(points, normals, emitter.outline)
+
+
+def visible_fraction(points, normals, emitter: EmittingPolygon, intersector, offset: float,
+                     *, chunk: int = 1 << 21) -> np.ndarray:
+    """(m,) kernel-weighted fraction of the emitter's targets that shadow rays reach from each
+    point (1 where none of them lies in the point's hemisphere: nothing to block)."""
+    m = len(points)
+    out = np.ones(m)
+    K = len(emitter.points)
+    if m == 0 or K == 0:
+        return out
+    per = max(1, chunk // K)
+    for s in range(0, m, per):
+        p = points[s:s + per] + offset * normals[s:s + per]
+        nrm = normals[s:s + per]
+        v = emitter.points[None] - p[:, None]                      # (b, K, 3)
+        d2 = np.einsum("bkj,bkj->bk", v, v)
+        dist = np.sqrt(d2)
+        cos_r = np.einsum("bkj,bj->bk", v, nrm) / dist
+        cos_e = -(v @ emitter.normal) / dist
+        g = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0) * emitter.areas[None]
+        live = g > 0
+        if not live.any():
+            continue
+        bi, ki = np.nonzero(live)
+        blocked = intersector.occluded(p[bi], v[bi, ki], dist[bi, ki] * (1 - 1e-6) - offset)
+        seen = g.copy()
+        seen[bi[blocked], ki[blocked]] = 0.0
+        gsum = g.sum(axis=1)
+        ok = gsum > 0
+        out[s:s + per][ok] = seen.sum(axis=1)[ok] / gsum[ok]
+    return out
+
+
+def ray_count(mesh, emitters) -> int:
+    """Shadow rays `emitter_direct` would cast at most."""
+    return int(mesh.n_elements * POINTS_PER_SIDE ** 2 * sum(len(e.points) for e in emitters))
+
+
+def emitter_direct(mesh, emitters, intersector, hidden) -> np.ndarray:
+    """(ne, 3) lux: each element's direct irradiance from the emitting polygons, averaged over
+    M stratified points (see the module docstring); 0 for hidden elements."""
+    from .lights import element_points, uncovered_weights
+
+    pts, k = element_points(mesh, POINTS_PER_SIDE)
+    normals = np.repeat(mesh.elem_normal, k, axis=0)
+    keep = np.repeat(~hidden, k)
+    offset = tolerances.SURFACE_OFFSET * mesh.diagonal
+    weights = uncovered_weights(pts, normals, intersector, offset, k)
+    keep &= weights > 0
+    out = np.zeros((mesh.n_elements, 3))
+    for em in emitters:
+        f = np.zeros(len(pts))
+        f[keep] = point_factors(pts[keep], normals[keep], em)
+        live = f > 0
+        if live.any():
+            f[live] *= visible_fraction(pts[live], normals[live], em, intersector, offset)
+        out += (f * weights).reshape(-1, k).sum(axis=1)[:, None] * em.emittance[None, :]
+    return out
