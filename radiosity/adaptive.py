@@ -1,8 +1,11 @@
 """Adaptive substructuring (Cohen, Greenberg, Immel and Brock 1986).
 
 After a solve, elements whose luminance departs from the mean of their edge neighbours by more
-than ``threshold`` (relative; a discrete Laplacian, blind to linear falloff) are split in four (quads at their centre, triangles at their edge midpoints),
-down to ``min_element_area`` and ``max_depth`` splits, within a budget of ``max_elements``.
+than ``threshold`` (relative to the local luminance, or to the scene's mean reflected luminance
+where that is larger; a discrete Laplacian, blind to the linear falloff the display interpolates
+exactly), and the neighbour each such element differs from most, are split in four (quads at
+their centre, triangles at their edge midpoints), down to ``min_element_area`` and ``max_depth``
+splits, within a budget of ``max_elements``.
 Only the rows of the new elements are computed; the patches, the unknowns of the solve, stay as
 they are, so each round costs a few new rows and one warm-started solve.
 
@@ -17,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .mesh import Mesh, _corner_geometry
+from .mesh import Mesh, _corner_geometry, element_edges
 
 
 def edge_neighbours(corners: np.ndarray, midpoints: dict | None = None):
@@ -29,14 +32,7 @@ def edge_neighbours(corners: np.ndarray, midpoints: dict | None = None):
     lift = {}
     for (a, b), m in (midpoints or {}).items():
         lift[m] = (a, b)
-    quad = corners[:, 3] >= 0
-    last = np.where(quad, corners[:, 3], corners[:, 2])
-    starts = [corners[:, 0], corners[:, 1], corners[:, 2], last]
-    ends = [corners[:, 1], corners[:, 2], last, corners[:, 0]]
-    keep = [np.ones(len(corners), bool)] * 2 + [quad, np.ones(len(corners), bool)]
-    lo = np.concatenate([np.minimum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
-    hi = np.concatenate([np.maximum(a, b)[k] for a, b, k in zip(starts, ends, keep)])
-    owner = np.concatenate([np.nonzero(k)[0] for k in keep])
+    lo, hi, owner = element_edges(corners)
     lifted = np.zeros(len(owner), dtype=bool)
     if lift:
         extra_lo, extra_hi, extra_owner = [], [], []
@@ -151,21 +147,41 @@ def hanging_vertices(corners: np.ndarray, midpoints: dict) -> np.ndarray:
     for c in corners:
         for a, b in _edges_of(c):
             whole.add((int(min(a, b)), int(max(a, b))))
-    rows = [(m, a, b) for (a, b), m in midpoints.items() if (a, b) in whole]
+    parent = {}
+    for (a, b), m in midpoints.items():
+        parent[(min(a, m), max(a, m))] = (a, b)
+        parent[(min(m, b), max(m, b))] = (a, b)
+
+    def on_whole_edge(edge) -> bool:
+        # a midpoint of a half edge whose whole edge (or an ancestor) an element still has is
+        # a T-vertex too (a neighbour split twice next to an unsplit element)
+        while True:
+            if edge in whole:
+                return True
+            if edge not in parent:
+                return False
+            edge = parent[edge]
+
+    rows = [(m, a, b) for (a, b), m in midpoints.items() if on_whole_edge((a, b))]
     rows.sort()
     return np.array(rows, dtype=np.int64).reshape(-1, 3)
 
 
 def mark_for_split(mesh: Mesh, luminance: np.ndarray, hidden: np.ndarray, depth: np.ndarray, *,
                    threshold: float, min_area: float, max_depth: int, budget: int,
-                   midpoints: dict | None = None) -> np.ndarray:
-    """Elements to split: those whose luminance departs from the mean of their edge neighbours
-    by more than ``threshold`` (relative to the larger of the two; the scene's mean luminance
-    times 1e-3 is the floor, so dark corners do not split on noise). A discrete Laplacian: a
-    linear falloff leaves it near zero, a shadow edge or a light's peak does not, so the
-    elements go where piecewise-constant radiosity is worst. Children must stay above
-    ``min_area`` and ``max_depth``; the steepest first, as many as ``budget`` new elements allow
-    (each split adds three)."""
+                   midpoints: dict | None = None, scale: float | None = None) -> np.ndarray:
+    """Elements to split (ne,) bool, from element luminance (ne,) cd/m2.
+
+    The score of an element is how far its luminance departs from the mean of its edge
+    neighbours (a discrete Laplacian: a linear falloff, which the display interpolates exactly,
+    leaves it near zero; a shadow edge or a light's peak does not), relative to the larger of
+    the two, or to ``scale`` where that is larger (the scene's mean reflected luminance: dark
+    corners do not split on small absolute differences). A step through the middle of an
+    element leaves *its* Laplacian at zero and lights up its neighbours', so each element also
+    passes its score to the neighbour it differs from most: both sides of the step split.
+    Elements scoring above ``threshold`` split, if their children stay above ``min_area`` and
+    within ``max_depth``; the highest first, as many as ``budget`` new elements allow (each
+    split adds three)."""
     i, j = edge_neighbours(mesh.elem_corners, midpoints)
     L = luminance
     visible = ~hidden
@@ -174,10 +190,20 @@ def mark_for_split(mesh: Mesh, luminance: np.ndarray, hidden: np.ndarray, depth:
     total = np.bincount(i, weights=L[j], minlength=mesh.n_elements)
     count = np.bincount(i, minlength=mesh.n_elements)
     mean = np.divide(total, count, out=L.astype(np.float64).copy(), where=count > 0)
-    floor = 1e-3 * float(np.mean(L[visible])) if np.any(visible) else 0.0
-    score = np.abs(L - mean) / np.maximum(np.maximum(L, mean), floor + 1e-300)
-    score[hidden | (count == 0)] = 0.0
+    if scale is None:
+        w = mesh.elem_area * visible
+        scale = float((w * L).sum() / w.sum()) if w.sum() > 0 else 0.0
+    own = np.abs(L - mean) / np.maximum(np.maximum(L, mean), scale + 1e-300)
+    own[hidden | (count == 0)] = 0.0
+    score = own.copy()
+    if len(i):
+        step = np.abs(L[i] - L[j])
+        order = np.lexsort((-step, i))  # per element, its most different neighbour first
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = i[order][1:] != i[order][:-1]
+        np.maximum.at(score, j[order][first], own[i[order][first]])
+    score[hidden] = 0.0
     ok = (score > threshold) & (mesh.elem_area / 4 >= min_area) & (depth < max_depth)
     cand = np.nonzero(ok)[0]
-    cand = cand[np.argsort(-score[cand])]
+    cand = cand[np.argsort(-score[cand], kind="stable")]
     return np.isin(np.arange(mesh.n_elements), cand[: max(0, budget // 3)])

@@ -26,10 +26,9 @@ material = "wall"
 polygon = [[0.95, 0.95, 1.2], [0.95, 1.05, 1.2], [1.05, 1.05, 1.2], [1.05, 0.95, 1.2]]
 material = "lamp"
 """
-#: closed room: the energy residual after refinement, as before it (ray-cast rows are unbiased;
-#: the hemicube's aliasing of a small lamp is not, and refinement moves where it samples)
-ENERGY_TOLERANCE = 0.02
-HEMICUBE_ENERGY_TOLERANCE = 0.03
+#: closed room: the energy residual after refinement, as before it (the lamp's direct light is
+#: cast by shadow rays, radiosity.emitters, so neither backend aliases it)
+ENERGY_TOLERANCE = 0.01
 
 
 @pytest.fixture(scope="module")
@@ -99,11 +98,11 @@ def test_energy_balance_holds_after_refinement(solved):
         assert abs(e["relative_residual"]) < ENERGY_TOLERANCE, e
 
 
-def test_adaptive_reaches_uniform_error_with_a_third_of_the_elements(tmp_path):
-    """The shadow scene of benchmarks/adaptive.py (a table under a small lamp): refinement from
-    a coarse mesh against a uniform mesh of 0.01 m2 elements, both against a uniform 0.005 m2
-    reference, floor illuminance on a 1 cm lattice. Measured: uniform 8 688 elements, 13.1 %;
-    adaptive from 0.16 m2 at threshold 0.15, 2 105 elements, 10.2 %."""
+def test_adaptive_reaches_uniform_error_with_a_third_of_the_elements():
+    """The shadow scene of benchmarks/adaptive.py (a table under a small lamp): the display
+    illuminance against exact direct light plus a fine reference's indirect light. Measured:
+    uniform 0.01 m2, 8 688 elements, 3.58 %; adaptive from 0.08 m2 at threshold 0.1, 1 738
+    elements, 3.28 %."""
     import sys
 
     from conftest import ROOT
@@ -111,21 +110,16 @@ def test_adaptive_reaches_uniform_error_with_a_third_of_the_elements(tmp_path):
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import adaptive as bench
 
-    (tmp_path / "scene.toml").write_text(bench.SCENE)
-    scene = load_scene(tmp_path / "scene.toml")
-    ref, _ = bench.run(scene, 0.005, 0.0)
-    e_ref = bench.sample_floor(ref)
-    ok = ~np.isnan(e_ref) & (e_ref > 0)
-
-    def error(sol):
-        e = bench.sample_floor(sol)
-        m = ok & ~np.isnan(e)
-        return float(np.sqrt(np.mean(((e[m] - e_ref[m]) / e_ref[m].mean()) ** 2)))
-
-    uniform, _ = bench.run(scene, 0.01, 0.0)
-    adaptive, _ = bench.run(scene, 0.16, 0.15)
+    scene = bench.load("table")
+    ref, _ = bench.solve(scene, bench.uniform_settings(scene, 0.005))
+    field = bench.ReferenceField(scene, ref)
+    uniform, _ = bench.solve(scene, bench.uniform_settings(scene, 0.01))
+    adaptive, _ = bench.solve(scene, bench.adaptive_settings(scene, 0.08, 0.1))
     n_u, n_a = uniform.summary["counts"]["elements"], adaptive.summary["counts"]["elements"]
     assert n_a <= n_u / 3, (n_a, n_u)
-    assert error(adaptive) <= error(uniform), (error(adaptive), error(uniform))
-    # hemicube rows alias a small bright lamp; refinement moves where they sample (measured 2.5 %)
-    assert abs(adaptive.summary["energy"]["relative_residual"]) < HEMICUBE_ENERGY_TOLERANCE
+    e_u, e_a = field.error(uniform), field.error(adaptive)
+    assert e_a <= e_u, (e_a, e_u)
+    # and the reference field is what it claims: the fine mesh's own display is closer to it
+    assert field.error(ref) < e_u
+    # energy holds after refinement with the hemicube too (measured -0.17 %)
+    assert abs(adaptive.summary["energy"]["relative_residual"]) < ENERGY_TOLERANCE

@@ -1,0 +1,94 @@
+"""Vertex values for display (radiosity.reconstruct): exact for a linear field, on a polygon's
+outline and around a box's footprint too; bounded next to a step; no seams at T-vertices, nested
+ones included."""
+
+import numpy as np
+import pytest
+
+from radiosity.adaptive import hanging_vertices, refine_mesh
+from radiosity.mesh import Mesh, _corner_geometry
+from radiosity.reconstruct import EXTRAPOLATION_MARGIN, outline_vertices, vertex_values
+
+
+def grid(nx, ny, h=0.1):
+    """An nx x ny grid of h-square quads in z = 0: (vertices (nv, 3), corners (ne, 4))."""
+    x, y = np.meshgrid(np.arange(nx + 1) * h, np.arange(ny + 1) * h, indexing="ij")
+    vertices = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
+    corners = np.array([[idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]]
+                        for i in range(nx) for j in range(ny)], dtype=np.int64)
+    return vertices, corners
+
+
+def linear(p):
+    return 5.0 + 20.0 * p[:, 0] - 7.0 * p[:, 1]  # > 0 over the grids below
+
+
+def test_a_linear_field_is_exact_everywhere_outline_included():
+    v, c = grid(6, 4)
+    centroid, _, area = _corner_geometry(v, c)
+    hidden = np.zeros(len(c), bool)
+    got = vertex_values(v, c, area, hidden, np.zeros((0, 3), np.int64), linear(centroid))
+    assert np.allclose(got, linear(v), rtol=0, atol=1e-9)
+    # the plain average would show the outline half an element's change off
+    on = outline_vertices(c, ~hidden, np.zeros((0, 3), np.int64), len(v))
+    assert on.sum() == 2 * (6 + 4)
+
+
+def test_a_hidden_footprint_is_an_outline_too():
+    v, c = grid(6, 6)
+    centroid, _, area = _corner_geometry(v, c)
+    hidden = (np.abs(centroid[:, 0] - 0.3) < 0.1) & (np.abs(centroid[:, 1] - 0.3) < 0.1)
+    assert hidden.sum() == 4
+    got = vertex_values(v, c, area, hidden, np.zeros((0, 3), np.int64), linear(centroid))
+    seen = np.unique(c[~hidden])
+    assert np.allclose(got[seen], linear(v[seen]), rtol=0, atol=1e-9)
+
+
+def test_extrapolation_is_bounded_next_to_a_step():
+    v, c = grid(6, 4)
+    centroid, _, area = _corner_geometry(v, c)
+    values = np.where(centroid[:, 0] < 0.1, 1000.0, 1.0)  # a bright column along one edge
+    got = vertex_values(v, c, area, np.zeros(len(c), bool), np.zeros((0, 3), np.int64), values)
+    span = values.max() - values.min()
+    assert got.min() >= 0.0
+    assert got.max() <= values.max() + EXTRAPOLATION_MARGIN * span + 1e-9
+    assert np.all(np.isfinite(got))
+
+
+def _mesh(v, c):
+    centroid, normal, area = _corner_geometry(v, c)
+    n = len(c)
+    return Mesh(vertices=v, elem_corners=c, elem_area=area, elem_centroid=centroid,
+                elem_normal=normal, elem_patch=np.arange(n), patch_corners=c, patch_area=area,
+                patch_centroid=centroid, patch_normal=normal, patch_surface=np.zeros(n, np.int64),
+                patch_material=np.zeros(n, np.int64), patch_polygon=np.zeros(n, np.int64))
+
+
+@pytest.mark.parametrize("split_again", [False, True])
+def test_t_vertices_nested_or_not_leave_no_seam(split_again):
+    """Two quads; the right one split, then (optionally) its child on the shared edge split
+    again: every midpoint on the unsplit quad's edge is a T-vertex, and the display along the
+    edge is the same from both sides (linear between the unsplit quad's corners)."""
+    v, c = grid(2, 1)
+    mesh = _mesh(v, c)
+    midpoints = {}
+    right = mesh.elem_centroid[:, 0] > 0.1
+    mesh, _ = refine_mesh(mesh, right, midpoints)
+    if split_again:
+        touching = (mesh.elem_centroid[:, 0] > 0.1) & (mesh.elem_centroid[:, 0] < 0.15) & (mesh.elem_centroid[:, 1] < 0.05)
+        assert touching.sum() == 1
+        mesh, _ = refine_mesh(mesh, touching, midpoints)
+    hanging = hanging_vertices(mesh.elem_corners, midpoints)
+    on_edge = np.flatnonzero((np.abs(mesh.vertices[:, 0] - 0.1) < 1e-12)
+                             & (mesh.vertices[:, 1] > 1e-12) & (mesh.vertices[:, 1] < 0.1 - 1e-12))
+    assert set(on_edge.tolist()) <= set(hanging[:, 0].tolist())
+    assert len(on_edge) == (2 if split_again else 1)
+    rng = np.random.default_rng(1)
+    values = rng.uniform(1.0, 2.0, mesh.n_elements)
+    got = vertex_values(mesh.vertices, mesh.elem_corners, mesh.elem_area, np.zeros(mesh.n_elements, bool),
+                        hanging, values)
+    a, b = [int(np.flatnonzero(np.all(np.abs(mesh.vertices - p) < 1e-12, axis=1))[0])
+            for p in ([0.1, 0.0, 0.0], [0.1, 0.1, 0.0])]
+    y = mesh.vertices[on_edge, 1] / 0.1
+    assert np.allclose(got[on_edge], (1 - y) * got[a] + y * got[b], rtol=1e-12)
