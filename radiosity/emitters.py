@@ -127,31 +127,16 @@ def visible_fraction(points, normals, emitter: EmittingPolygon, intersector, off
                      *, chunk: int = 1 << 21) -> np.ndarray:
     """(m,) kernel-weighted fraction of the emitter's targets that shadow rays reach from each
     point (1 where none of them lies in the point's hemisphere: nothing to block)."""
-    m = len(points)
-    out = np.ones(m)
-    K = len(emitter.points)
-    if m == 0 or K == 0:
-        return out
-    per = max(1, chunk // K)
-    for s in range(0, m, per):
-        p = points[s:s + per] + offset * normals[s:s + per]
-        nrm = normals[s:s + per]
-        v = emitter.points[None] - p[:, None]                      # (b, K, 3)
-        d2 = np.einsum("bkj,bkj->bk", v, v)
-        dist = np.sqrt(d2)
-        cos_r = np.einsum("bkj,bj->bk", v, nrm) / dist
-        cos_e = -(v @ emitter.normal) / dist
-        g = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0) * emitter.areas[None]
-        live = g > 0
-        if not live.any():
-            continue
-        bi, ki = np.nonzero(live)
-        blocked = intersector.occluded(p[bi], v[bi, ki], dist[bi, ki] * (1 - 1e-6) - offset)
-        seen = g.copy()
-        seen[bi[blocked], ki[blocked]] = 0.0
-        gsum = g.sum(axis=1)
-        ok = gsum > 0
-        out[s:s + per][ok] = seen.sum(axis=1)[ok] / gsum[ok]
+    from .lights import shadowed_kernel
+
+    out = np.ones(len(points))
+    normal = np.broadcast_to(emitter.normal, emitter.points.shape)
+    for s, g, seen in shadowed_kernel(points, normals, emitter.points, normal, intersector,
+                                      offset, chunk=chunk):
+        total = g @ emitter.areas
+        ok = total > 0
+        block = out[s]  # a view
+        block[ok] = (seen @ emitter.areas)[ok] / total[ok]
     return out
 
 

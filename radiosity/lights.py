@@ -230,28 +230,39 @@ def area_irradiance(points, normals, samples, intersector, offset: float, *, chu
     """Direct irradiance (m, 3) lux at sensor points from emitter samples (see emitter_samples):
     sum over samples of L dA cos_r cos_e / d^2, shadowed."""
     spts, snrm, sw = samples
-    m = len(points)
-    out = np.zeros((m, 3))
-    if len(spts) == 0 or m == 0:
-        return out
-    per = max(1, chunk // len(spts))
-    for s in range(0, m, per):
-        p = points[s:s + per] + offset * normals[s:s + per]
-        n = normals[s:s + per]
-        v = spts[None] - p[:, None]                      # (k, s, 3) point -> sample
-        d2 = np.einsum("kij,kij->ki", v, v)
-        dist = np.sqrt(d2)
-        w = v / dist[..., None]
-        cos_r = np.einsum("kij,kj->ki", w, n)
-        cos_e = -np.einsum("kij,ij->ki", w, snrm)
-        geo = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0)
-        live = geo > 0
-        if live.any():
-            kk, ii = np.nonzero(live)
-            seen = _visible(intersector, visibility, p[kk], v[kk, ii], dist[kk, ii] * (1 - 1e-6) - offset)
-            geo[kk, ii] *= seen
-        out[s:s + per] = geo @ sw
+    out = np.zeros((len(points), 3))
+    for s, _, seen in shadowed_kernel(points, normals, spts, snrm, intersector, offset,
+                                      chunk=chunk, visibility=visibility):
+        out[s] = seen @ sw
     return out
+
+
+def shadowed_kernel(points, normals, targets, target_normals, intersector, offset: float, *,
+                    chunk: int = 1 << 20, visibility=None):
+    """The point-to-point kernel cos_r cos_e / d^2 (1/m2) from points (m, 3) with unit normals
+    to targets (k, 3) facing ``target_normals`` (k, 3), unshadowed and shadowed, in blocks of
+    points: yields (slice of the points, g (b, k), g times the light shadow rays pass (b, k)).
+    The rays leave each point ``offset`` m along its normal (`_visible`: through panes where
+    ``visibility`` says)."""
+    m, k = len(points), len(targets)
+    if m == 0 or k == 0:
+        return
+    per = max(1, chunk // k)
+    for start in range(0, m, per):
+        s = slice(start, start + per)
+        p = points[s] + offset * normals[s]
+        v = targets[None] - p[:, None]                      # (b, k, 3) point -> target
+        d2 = np.einsum("bkj,bkj->bk", v, v)
+        dist = np.sqrt(d2)
+        cos_r = np.einsum("bkj,bj->bk", v, normals[s]) / dist
+        cos_e = -np.einsum("bkj,kj->bk", v, target_normals) / dist
+        g = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0)
+        seen = g.copy()
+        bi, ki = np.nonzero(g > 0)
+        if len(bi):
+            seen[bi, ki] *= _visible(intersector, visibility, p[bi], v[bi, ki],
+                                     dist[bi, ki] * (1 - 1e-6) - offset)
+        yield s, g, seen
 
 
 def scene_mirrors(scene) -> list:

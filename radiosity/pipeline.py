@@ -97,7 +97,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
-    emitters, emit_direct, emitter_info = _emitter_plan(scene, mesh, spec)
+    emitters, emitter_info = _emitter_plan(scene, mesh, spec)
+    emit_direct = None
     if emitters:
         with timer.stage("emitter_light"):
             emit_direct, emitter_info["cached"] = _emitter_direct_cached(
@@ -211,31 +212,31 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
 
 def _emitter_plan(scene, mesh, spec):
     """Whether the emitters' direct light is cast by shadow rays (radiosity.emitters): returns
-    (emitting polygons or [], None, the summary's "emitters" record)."""
+    (emitting polygons or [], the summary's "emitters" record)."""
     from . import emitters as em
 
     if not any(np.any(np.asarray(m.emittance) > 0) for m in scene.materials):
-        return [], None, {"method": "none", "reason": "no emitting surfaces"}
+        return [], {"method": "none", "reason": "no emitting surfaces"}
     if spec is not None:
-        return [], None, {"method": "form_factors",
+        return [], {"method": "form_factors",
                           "reason": "mirrors or panes: the extended form factors carry the "
                                     "emitters' light, by way of them too"}
     polygons = em.emitting_polygons(scene)
     if not em.all_small(polygons, float(mesh.elem_area.sum())):
-        return [], None, {"method": "form_factors", "polygons": len(polygons),
+        return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"an emitting polygon covers more than "
                                     f"{100 * em.SMALL_EMITTER_FRACTION:g} % of the scene's area: "
                                     f"the hemicube resolves it"}
     rays = em.ray_count(mesh, polygons)
     if rays > em.RAY_BUDGET:
-        return [], None, {"method": "form_factors", "polygons": len(polygons),
+        return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"{rays} shadow rays is over the budget of {em.RAY_BUDGET}"}
-    return polygons, None, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
-                            "points_per_element": em.POINTS_PER_SIDE ** 2,
-                            "samples_per_polygon": em.VISIBILITY_SAMPLES}
+    return polygons, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
+                      "points_per_element": em.POINTS_PER_SIDE ** 2,
+                      "samples_per_polygon": em.VISIBILITY_SAMPLES}
 
 
-def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder, engine=None):
+def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder):
     """(ne, 3) lux from `radiosity.emitters.emitter_direct`, cached by mesh and emitters."""
     import hashlib
 
@@ -252,11 +253,9 @@ def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder, engi
         arr = ff_cache.load_array(key, cache_folder)
         if arr is not None and arr.shape == (mesh.n_elements, 3):
             return arr, True
-    if engine is None:
-        from raytrace.intersect import Intersector
+    from raytrace.intersect import Intersector
 
-        engine = Intersector(mesh.patch_triangles()[0])
-    out = em.emitter_direct(mesh, emitters, engine, hidden)
+    out = em.emitter_direct(mesh, emitters, Intersector(mesh.patch_triangles()[0]), hidden)
     if use_cache:
         ff_cache.store_array(key, out, cache_folder)
     return out, False

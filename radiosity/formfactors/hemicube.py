@@ -329,14 +329,22 @@ def _accumulate(atlas, weights, n_tiles, cols, res, n_patches, scratch, touched,
                     touched[nt] = p
                     nt += 1
                 scratch[p] += w
-        ids = np.sort(touched[:nt])
-        for k in range(nt):
-            p = ids[k]
-            out_indices[t, k] = p
-            out_values[t, k] = scratch[p]
-            scratch[p] = 0.0
-        out_counts[t] = nt
-        out_back[t] = back
+        _flush_row(t, nt, back, scratch, touched, out_indices, out_values, out_counts, out_back)
+
+
+@njit(cache=True)
+def _flush_row(t, nt, back, scratch, touched, out_indices, out_values, out_counts,
+               out_back):  # pragma: no cover - compiled
+    """Write tile t's nt touched patches (sorted) and their summed weights into row t of the
+    outputs, clearing the scratch accumulator for the next tile."""
+    ids = np.sort(touched[:nt])
+    for k in range(nt):
+        p = ids[k]
+        out_indices[t, k] = p
+        out_values[t, k] = scratch[p]
+        scratch[p] = 0.0
+    out_counts[t] = nt
+    out_back[t] = back
 
 
 @njit(cache=True)
@@ -384,14 +392,7 @@ def _accumulate_mirrors(atlases, weights, n_tiles, cols, res, n_patches, mirror_
                         break
                     w = w * mirror_s[m]
                     b = nxt
-        ids = np.sort(touched[:nt])
-        for k in range(nt):
-            p = ids[k]
-            out_indices[t, k] = p
-            out_values[t, k] = scratch[p]
-            scratch[p] = 0.0
-        out_counts[t] = nt
-        out_back[t] = back
+        _flush_row(t, nt, back, scratch, touched, out_indices, out_values, out_counts, out_back)
 
 
 def mirror_passes(mirrors, depth, eps=0.0):
