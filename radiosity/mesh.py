@@ -17,6 +17,7 @@ import numpy as np
 
 from . import tolerances
 from .scene import Scene, polygon_normal_area
+from .triangulate import clip_segments, conforming_triangles
 
 
 @dataclass(frozen=True)
@@ -156,8 +157,16 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
     contact = tolerances.CONTACT_DISTANCE * float(np.linalg.norm(np.ptp(edges.reshape(-1, 3), axis=0)))
     for surface, polygons in zip(scene.surfaces, per_surface):
         for poly, mid in polygons:
-            if len(poly) == 4 and _is_parallelogram(poly):
-                cuts = _imprints(poly, edges, min_imprint, contact)
+            grid = len(poly) == 4 and _is_parallelogram(poly)
+            inplane, tol = _inplane_edges(poly, edges, min_imprint, contact)
+            frame, outline = _frame(poly)
+            pieces = clip_segments(outline, _to_frame(inplane, frame), tol) if len(inplane) else []
+            if pieces and not (grid and _all_along_edges(pieces, outline)):
+                # a footprint askew to the polygon's edges (or on a polygon that is no grid)
+                _grid_conforming(out, poly, pieces, max_patch_area, max_element_area, surface.index,
+                                 mid, polygon_index, frame, outline)
+            elif grid:
+                cuts = _imprints(poly, inplane)
                 _grid_quad(out, poly, max_patch_area, max_element_area, surface.index, mid,
                            polygon_index, cuts)
             else:
@@ -327,24 +336,57 @@ def _refine(breaks: np.ndarray, length: float, side: float):
     return np.array(params), np.array(owner, dtype=np.int64)
 
 
-def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: float = 0.0):
-    """Where other surfaces touch a parallelogram: parameters (s cuts, t cuts) of the lines,
-    parallel to its edges, along which an edge of another polygon lies in its plane (the
-    footprint of a cabinet on the floor). Such lines become patch boundaries, so no patch lies
-    half under the cabinet. Edges shorter than ``min_length`` (a desk leg) are left to the
-    hidden-element detection of the form factors.
+def _inplane_edges(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: float = 0.0):
+    """The edges of other polygons that lie in the plane of ``poly`` (k, 3) and are at least
+    ``min_length`` long (m, 2, 3), and the distance (m) within which they count as in it.
 
     edges : (m, 2, 3) float64, every polygon edge of the scene, metres
-    contact : metres; edges this close to the plane count as lying in it (a mounted panel)
+    contact : metres; edges this close to the plane count as lying in it (a mounted panel).
+    Edges shorter than ``min_length`` (a desk leg) are left to the hidden-element detection of
+    the form factors.
     """
-    o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
-    n = np.cross(a, b)
-    n /= np.linalg.norm(n)
-    size = max(np.linalg.norm(a), np.linalg.norm(b))
+    n, _ = polygon_normal_area(poly)
+    size = float(np.ptp(poly, axis=0).max())
     tol = max(tolerances.PLANARITY * size, contact)
-    d = (edges - o) @ n
-    inplane = np.all(np.abs(d) < tol, axis=1)
-    e = edges[inplane] - o
+    d = (edges - poly[0]) @ n
+    inplane = edges[np.all(np.abs(d) < tol, axis=1)]
+    return inplane[np.linalg.norm(inplane[:, 1] - inplane[:, 0], axis=1) >= min_length], tol
+
+
+def _frame(poly: np.ndarray):
+    """((origin, u, v) of an orthonormal frame in the polygon's plane, v = normal x u, and the
+    outline (k, 2) in it, metres: counter-clockwise as the polygon is about its normal)."""
+    n, _ = polygon_normal_area(poly)
+    u = poly[1] - poly[0]
+    u = u / np.linalg.norm(u)
+    v = np.cross(n, u)
+    frame = (poly[0], u, v)
+    return frame, _to_frame(poly, frame)
+
+
+def _to_frame(points: np.ndarray, frame) -> np.ndarray:
+    o, u, v = frame
+    return np.stack([(points - o) @ u, (points - o) @ v], axis=-1)
+
+
+def _all_along_edges(pieces: list, outline: np.ndarray) -> bool:
+    """Whether every imprint piece runs parallel to one of a parallelogram's two edge directions
+    (a tensor grid can cut along it)."""
+    dirs = [outline[1] - outline[0], outline[3] - outline[0]]
+    for a, b in pieces:
+        d = b - a
+        if not any(abs(d[0] * e[1] - d[1] * e[0]) <= 1e-6 * np.linalg.norm(d) * np.linalg.norm(e) for e in dirs):
+            return False
+    return True
+
+
+def _imprints(poly: np.ndarray, inplane: np.ndarray):
+    """Where other surfaces touch a parallelogram along lines parallel to its edges: parameters
+    (s cuts, t cuts) of those lines, from the in-plane edges (m, 2, 3) of `_inplane_edges` (the
+    footprint of a cabinet on the floor). Such lines become patch boundaries, so no patch lies
+    half under the cabinet."""
+    o, a, b = poly[0], poly[1] - poly[0], poly[3] - poly[0]
+    e = inplane - o
     if len(e) == 0:
         return (), ()
     # parameters in the (a, b) basis
@@ -353,19 +395,41 @@ def _imprints(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: f
     eps = 1e-6
     cuts_s, cuts_t = [], []
     for (s0, t0), (s1, t1) in st:
-        length_s, length_t = abs(s1 - s0) * np.linalg.norm(a), abs(t1 - t0) * np.linalg.norm(b)
         overlap = lambda lo, hi: min(hi, 1.0) - max(lo, 0.0) > eps  # noqa: E731
-        if abs(t1 - t0) < eps and eps < t0 < 1 - eps and length_s >= min_length and overlap(min(s0, s1), max(s0, s1)):
+        if abs(t1 - t0) < eps and eps < t0 < 1 - eps and overlap(min(s0, s1), max(s0, s1)):
             cuts_t.append(float(t0))
-        elif abs(s1 - s0) < eps and eps < s0 < 1 - eps and length_t >= min_length and overlap(min(t0, t1), max(t0, t1)):
+        elif abs(s1 - s0) < eps and eps < s0 < 1 - eps and overlap(min(t0, t1), max(t0, t1)):
             cuts_s.append(float(s0))
     return cuts_s, cuts_t
 
 
-def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, polygon):
+def _grid_conforming(out: _Builder, poly, pieces, max_patch, max_elem, surface, material, polygon,
+                     frame, outline):
+    """Mesh a polygon whose imprints a grid cannot follow: patches are the triangles of a
+    conforming Delaunay triangulation (`radiosity.triangulate`) that has every imprint piece
+    (2-D, in ``frame``) among its edges; each is cut into m^2 similar elements, with one m for
+    the whole polygon so that neighbouring patches share their edge vertices."""
+    size = float(np.ptp(outline, axis=0).max())
+    tris = conforming_triangles(outline, pieces, max_patch, 1e-7 * size)
+    o, u, v = frame
+    tris3 = o + tris[..., :1] * u + tris[..., 1:] * v
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    largest = float(np.max(0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
+    m = max(1, math.ceil(math.sqrt(largest / max_elem) - 1e-9))
+    mark = out.mark()
+    for tri in tris3:
+        _grid_triangle(out, tri, max_patch, max_elem, surface, material, polygon, km=(1, m))
+    out.weld(mark)
+
+
+def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, polygon, km=None):
+    """Cut a triangle into k^2 similar patches, each into m^2 similar elements (``km`` = (k, m)
+    where the caller fixes them, else the fewest that keep within the area limits)."""
     area = polygon_normal_area(tri)[1]
     k = max(1, math.ceil(math.sqrt(area / max_patch) - 1e-9))
     m = max(1, math.ceil(math.sqrt(area / (k * k) / max_elem) - 1e-9))
+    if km is not None:
+        k, m = km
     n = k * m
     # lattice points p(i, j) = v0 + i/n (v1 - v0) + j/n (v2 - v0), i + j <= n
     ii, jj = [], []

@@ -111,7 +111,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     if settings.subdivision_threshold > 0:
         with timer.stage("adaptive"):
             mesh, ff, direct, emit_direct, result, H, B, hanging, refinement = _refine(
-                scene, mesh, ff, direct, emit_direct, emitters, result, B, settings, spec,
+                scene, mesh, ff, direct, emit_direct, emitters, result, H, B, settings, spec,
                 sources, backend, workers, gl, rho_m, emit_m, say)
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
@@ -295,7 +295,7 @@ def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct=N
     return result, H, B
 
 
-def _refine(scene, mesh, ff, direct, emit_direct, emitters, result, B, settings, spec, sources,
+def _refine(scene, mesh, ff, direct, emit_direct, emitters, result, H, B, settings, spec, sources,
             backend, workers, gl, rho_m, emit_m, say):
     """Adaptive substructuring rounds (radiosity.adaptive): split, new rows, re-solve."""
     from dataclasses import replace
@@ -310,10 +310,12 @@ def _refine(scene, mesh, ff, direct, emit_direct, emitters, result, B, settings,
     start = mesh.n_elements
     rounds = []
     while True:
-        emitted = emit_m[mesh.elem_material] @ LUMINOUS
+        # on the light arriving (illuminance), not the luminance: a shadow on a dark red wall
+        # is as deep in lux as one on a white wall, and a lux grid shows it as such
+        E = H @ LUMINOUS
         w = mesh.elem_area * ~ff.hidden
-        scale = float((w * ((B @ LUMINOUS) - emitted)).sum() / max(w.sum(), 1e-300)) / np.pi
-        split = mark_for_split(mesh, (B @ LUMINOUS) / np.pi, ff.hidden, depth, scale=scale,
+        scale = float((w * E).sum() / max(w.sum(), 1e-300))
+        split = mark_for_split(mesh, E, ff.hidden, depth, scale=scale,
                                threshold=settings.subdivision_threshold,
                                min_area=settings.min_element_area,
                                max_depth=settings.max_subdivision_depth,

@@ -4,8 +4,12 @@ Radiosity gives one value per element (its average). The display (walkthrough, V
 ray tracer's smooth shading) interpolates vertex values across each element, so the vertex
 values decide how faithful the picture is.
 
-* An *interior* vertex, surrounded by visible elements, takes their area-weighted average: for
-  a field linear over the elements around it this is its value there.
+* An *interior* vertex, surrounded by visible elements, takes the value at the vertex of the
+  area-weighted least-squares plane through their values (at their centroids), kept within
+  their range. Around a regular vertex this is their area-weighted average; where the ring is
+  lopsided (a large unsplit element beside the small children of a split one, an irregular
+  triangulation) the average would be the value at the ring's centroid, off the vertex by a
+  fraction of an element, and the plane is exact for a linear field either way.
 * A vertex on the *outline* of the visible part of a polygon (its edges, corners, the footprint
   of a box standing on it) has elements on one side only, and their average is the value half
   an element inwards: a wall darkening into a corner would be shown too bright along the
@@ -50,6 +54,7 @@ def vertex_values(vertices: np.ndarray, corners: np.ndarray, area: np.ndarray,
         np.add.at(acc, idx[ok], flat[ok] * w[ok, None])
         np.add.at(wsum, idx[ok], w[ok])
     out = np.divide(acc, wsum[:, None], out=np.zeros_like(acc), where=wsum[:, None] > 0)
+    _ring_planes(out, vertices, corners, w, flat)
 
     outline = outline_vertices(corners, visible, hanging, nv)
     if outline.any():
@@ -57,6 +62,61 @@ def vertex_values(vertices: np.ndarray, corners: np.ndarray, area: np.ndarray,
     for v, a, b in hanging:  # in creation order: a T-vertex may sit on a T-vertex's edge
         out[v] = 0.5 * (out[a] + out[b])
     return out.reshape((nv,) + np.shape(values)[1:])
+
+
+#: a vertex's ring of element centroids must spread at least this much across its narrower
+#: direction (variance, as a fraction of their mean squared distance from the vertex) for a
+#: plane to be fitted through it
+RING_SPREAD = 1e-3
+
+
+def _ring_planes(out, vertices, corners, w, flat) -> None:
+    """Replace ``out`` (nv, c) by the weighted least-squares plane through the values of each
+    vertex's ring of elements (weights ``w`` (ne,), 0 for hidden ones), evaluated at the vertex
+    and clipped to the ring's range; vertices whose ring centroids are (nearly) collinear keep
+    the average already in ``out``. Vectorised: the 3 x 3 normal equations of every vertex are
+    accumulated at once."""
+    nv, ne = len(vertices), len(corners)
+    k = np.repeat(np.arange(ne), 4)
+    v = corners.ravel()
+    ok = (v >= 0) & (w[k] > 0)
+    k, v = k[ok], v[ok]
+    if len(k) == 0:
+        return
+    n_corner = np.where(corners[:, 3] >= 0, 4, 3)
+    safe = np.where(corners >= 0, corners, corners[:, :1])
+    centroid = (vertices[safe] * (corners >= 0)[..., None]).sum(axis=1) / n_corner[:, None]
+    a, b, c = (vertices[safe[:, i]] for i in range(3))
+    normal = np.cross(b - a, c - a)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    # in-plane axes per incidence, from its element's normal (a vertex's elements share a plane)
+    n = normal[k]
+    ref = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(n, ref)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(n, e1)
+    d = centroid[k] - vertices[v]
+    basis = np.stack([np.ones(len(k)), (d * e1).sum(1), (d * e2).sum(1)], axis=1)  # (m, 3)
+    wk = w[k]
+    M = np.zeros((nv, 3, 3))
+    np.add.at(M, v, wk[:, None, None] * basis[:, :, None] * basis[:, None, :])
+    rhs = np.zeros((nv, 3, flat.shape[1]))
+    np.add.at(rhs, v, wk[:, None, None] * basis[:, :, None] * flat[k][:, None, :])
+    # spread of the ring: eigenvalues of its weighted covariance about its weighted centroid
+    W = np.maximum(M[:, 0, 0], 1e-300)
+    mean = M[:, 0, 1:] / W[:, None]
+    cov = M[:, 1:, 1:] / W[:, None, None] - mean[:, :, None] * mean[:, None, :]
+    lam = np.linalg.eigvalsh(cov)
+    reach = (M[:, 1, 1] + M[:, 2, 2]) / W  # mean squared distance of the centroids from the vertex
+    fit = (M[:, 0, 0] > 0) & (lam[:, 0] > RING_SPREAD * reach)
+    if not fit.any():
+        return
+    coef = np.linalg.solve(M[fit], rhs[fit])  # (nf, 3, c)
+    lo = np.full((nv, flat.shape[1]), np.inf)
+    hi = np.full((nv, flat.shape[1]), -np.inf)
+    np.minimum.at(lo, v, flat[k])
+    np.maximum.at(hi, v, flat[k])
+    out[fit] = np.clip(coef[:, 0, :], lo[fit], hi[fit])
 
 
 def outline_vertices(corners: np.ndarray, visible: np.ndarray, hanging: np.ndarray,

@@ -10,8 +10,8 @@ What the arrays hold (see `raytrace.render` for the integrator)
 * Geometry: every element of the solution as one (triangle) or two (quadrilateral, corners
   (0, 1, 2) and (0, 2, 3)) triangles, so a hit names its element and the element's corners.
 * Self-emission ``Le = E / pi`` per element; the diffuse radiance ``(B - E) / pi`` per element and
-  interpolated to the vertices (`Solution.vertex_values`: area-weighted, vertices shared within a
-  planar polygon, hidden elements left out).
+  interpolated to the vertices (`Solution.vertex_values`: a least-squares plane per vertex,
+  vertices shared within a planar polygon, hidden elements left out).
 * ``direct="rays"`` (sharper shadows than the mesh): the renderer recomputes the direct
   irradiance at every diffuse hit by shadow rays to the emitting elements and the luminaires, so
   the solution must supply only the indirect part. The solution does not store the direct

@@ -67,9 +67,9 @@ class Solution:
 
     def vertex_values(self, values: np.ndarray) -> np.ndarray:
         """Element values (ne, ...) interpolated to the vertices (nv, ...) for display: the
-        area-weighted average of the visible elements around a vertex, a bounded linear
-        extrapolation on the outline of a polygon's visible part, T-vertices along their edge
-        (`radiosity.reconstruct`)."""
+        least-squares plane through the visible elements around a vertex, kept within their
+        range, a bounded linear extrapolation on the outline of a polygon's visible part,
+        T-vertices along their edge (`radiosity.reconstruct`)."""
         from .reconstruct import vertex_values
 
         return vertex_values(self.vertices, self.elem_corners, self.area, self.hidden,

@@ -92,3 +92,39 @@ def test_t_vertices_nested_or_not_leave_no_seam(split_again):
             for p in ([0.1, 0.0, 0.0], [0.1, 0.1, 0.0])]
     y = mesh.vertices[on_edge, 1] / 0.1
     assert np.allclose(got[on_edge], (1 - y) * got[a] + y * got[b], rtol=1e-12)
+
+
+def test_a_linear_field_is_exact_on_a_refined_mesh():
+    """Split a patch of a grid twice over (large elements beside small ones, T-vertices): every
+    vertex still shows a linear field exactly. The area-weighted average would not: around a
+    vertex where a large element meets small ones it is the value at their weighted centroid,
+    a fraction of an element away."""
+    v, c = grid(6, 6)
+    mesh = _mesh(v, c)
+    midpoints = {}
+    centre = (np.abs(mesh.elem_centroid[:, 0] - 0.3) < 0.1) & (np.abs(mesh.elem_centroid[:, 1] - 0.3) < 0.1)
+    mesh, _ = refine_mesh(mesh, centre, midpoints)
+    corner = (mesh.elem_centroid[:, 0] < 0.25) & (mesh.elem_centroid[:, 1] < 0.25) & (mesh.elem_area < 0.005)
+    mesh, _ = refine_mesh(mesh, corner, midpoints)
+    hanging = hanging_vertices(mesh.elem_corners, midpoints)
+    assert len(hanging) > 0
+    hidden = np.zeros(mesh.n_elements, bool)
+    got = vertex_values(mesh.vertices, mesh.elem_corners, mesh.elem_area, hidden, hanging,
+                        linear(mesh.elem_centroid))
+    assert np.allclose(got, linear(mesh.vertices), rtol=0, atol=1e-9)
+    plain = np.zeros(len(mesh.vertices))
+    weight = np.zeros(len(mesh.vertices))
+    for k in range(4):
+        np.add.at(plain, mesh.elem_corners[:, k], linear(mesh.elem_centroid) * mesh.elem_area)
+        np.add.at(weight, mesh.elem_corners[:, k], mesh.elem_area)
+    assert np.abs(plain / weight - linear(mesh.vertices)).max() > 0.05  # what this test guards
+
+
+def test_interior_vertices_stay_within_their_ring():
+    """Next to a step the plane is clipped to its ring's values: no overshoot inside a polygon."""
+    v, c = grid(6, 6)
+    centroid, _, area = _corner_geometry(v, c)
+    values = np.where(centroid[:, 0] + 0.3 * centroid[:, 1] < 0.3, 1000.0, 1.0)
+    got = vertex_values(v, c, area, np.zeros(len(c), bool), np.zeros((0, 3), np.int64), values)
+    on = outline_vertices(c, np.ones(len(c), bool), np.zeros((0, 3), np.int64), len(v))
+    assert got[~on].min() >= 1.0 - 1e-9 and got[~on].max() <= 1000.0 + 1e-9
