@@ -153,12 +153,13 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
                    else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
     edges = np.array([[p[k], p[(k + 1) % len(p)]] for polys in per_surface for p, _ in polys
                       for k in range(len(p))])
+    edge_box = (edges.min(axis=1), edges.max(axis=1))
     min_imprint = 0.25 * math.sqrt(max_element_area)  # shorter edges (desk legs) are not cut in
     contact = tolerances.CONTACT_DISTANCE * float(np.linalg.norm(np.ptp(edges.reshape(-1, 3), axis=0)))
     for surface, polygons in zip(scene.surfaces, per_surface):
         for poly, mid in polygons:
             grid = len(poly) == 4 and _is_parallelogram(poly)
-            inplane, tol = _inplane_edges(poly, edges, min_imprint, contact)
+            inplane, tol = _inplane_edges(poly, edges, min_imprint, contact, edge_box)
             frame, outline = _frame(poly)
             pieces = clip_segments(outline, _to_frame(inplane, frame), tol) if len(inplane) else []
             if pieces and not (grid and _all_along_edges(pieces, outline)):
@@ -183,6 +184,14 @@ class _Builder:
         self.vertices, self.elems, self.elem_patch, self.patches, self.patch_info = [], [], [], [], []
         self.items = []
         self.nv = 0
+        self.n_patches = 0
+
+    def add_patches(self, patches: np.ndarray) -> int:
+        """Append patch corner rows; returns the index of the first."""
+        first = self.n_patches
+        self.patches.append(patches)
+        self.n_patches += len(patches)
+        return first
 
     def add_vertices(self, v: np.ndarray) -> int:
         base = self.nv
@@ -318,11 +327,10 @@ def _grid_quad(out: _Builder, poly, max_patch, max_elem, surface, material, poly
     pi, pj = pi.ravel(), pj.ravel()
     patch = np.stack([vid(s_first[pi], t_first[pj]), vid(s_last[pi], t_first[pj]),
                       vid(s_last[pi], t_last[pj]), vid(s_first[pi], t_last[pj])], axis=1)
-    first = sum(len(p) for p in out.patches)
+    first = out.add_patches(patch)
     out.items.append(("quad", np.array(poly, dtype=np.float64), s_patch, t_patch, first))
     out.elems.append(elem)
     out.elem_patch.append(first + patch_of.ravel()[order])
-    out.patches.append(patch)
     out.patch_info.append(np.tile([surface, material, polygon], (len(patch), 1)))
 
 
@@ -336,18 +344,24 @@ def _refine(breaks: np.ndarray, length: float, side: float):
     return np.array(params), np.array(owner, dtype=np.int64)
 
 
-def _inplane_edges(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: float = 0.0):
+def _inplane_edges(poly: np.ndarray, edges: np.ndarray, min_length: float, contact: float = 0.0,
+                   edge_box=None):
     """The edges of other polygons that lie in the plane of ``poly`` (k, 3) and are at least
     ``min_length`` long (m, 2, 3), and the distance (m) within which they count as in it.
 
     edges : (m, 2, 3) float64, every polygon edge of the scene, metres
     contact : metres; edges this close to the plane count as lying in it (a mounted panel).
+    edge_box : the edges' bounding boxes ((m, 3) min, (m, 3) max), if already computed.
     Edges shorter than ``min_length`` (a desk leg) are left to the hidden-element detection of
     the form factors.
     """
     n, _ = polygon_normal_area(poly)
     size = float(np.ptp(poly, axis=0).max())
     tol = max(tolerances.PLANARITY * size, contact)
+    lo, hi = poly.min(axis=0) - tol, poly.max(axis=0) + tol
+    e_lo, e_hi = edge_box if edge_box is not None else (edges.min(axis=1), edges.max(axis=1))
+    near = np.all((e_hi >= lo) & (e_lo <= hi), axis=1)
+    edges = edges[near]  # (a CAD mesh's thousands of triangles each look at their neighbours only)
     d = (edges - poly[0]) @ n
     inplane = edges[np.all(np.abs(d) < tol, axis=1)]
     return inplane[np.linalg.norm(inplane[:, 1] - inplane[:, 0], axis=1) >= min_length], tol
@@ -470,11 +484,10 @@ def _grid_triangle(out: _Builder, tri, max_patch, max_elem, surface, material, p
     elems[:, :3] += base
     patches = np.array(patches, dtype=np.int64)
     patches[:, :3] += base
-    first = sum(len(p) for p in out.patches)
+    first = out.add_patches(patches)
     out.items.append(("tri", np.array(tri, dtype=np.float64), k, first))
     out.elems.append(elems)
     out.elem_patch.append(first + patch_of[order])
-    out.patches.append(patches)
     out.patch_info.append(np.tile([surface, material, polygon], (len(patches), 1)))
 
 

@@ -86,7 +86,26 @@ def clip_segments(outline: np.ndarray, segments: np.ndarray, tol: float) -> list
     least ``tol`` long: a list of (2, 2) arrays."""
     out = []
     starts, ends = outline, np.roll(outline, -1, axis=0)
-    for a, b in segments:
+    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
+    if len(segments) == 0:
+        return out
+    # most segments (a neighbour's edges, on the outline or outside it) cross no outline edge:
+    # those are decided by their midpoint at once; the rest are cut where they cross
+    a, b = segments[:, 0], segments[:, 1]
+    d, e = (b - a)[:, None, :], (ends - starts)[None]
+    den = _cross(d.transpose(2, 0, 1), e.transpose(2, 0, 1))
+    w = (starts[None] - a[:, None, :]).transpose(2, 0, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t, u = _cross(w, e.transpose(2, 0, 1)) / den, _cross(w, d.transpose(2, 0, 1)) / den
+    solid = np.abs(den) > 1e-12 * np.linalg.norm(d, axis=2) * np.linalg.norm(e, axis=2)
+    crossing = np.any(solid & (t > 0) & (t < 1) & (u >= -1e-9) & (u <= 1 + 1e-9), axis=1)
+    length = np.linalg.norm(b - a, axis=1)
+    mid = 0.5 * (a + b)
+    simple = ~crossing & (length > tol)
+    keep = simple & inside_polygon(mid, outline)
+    keep[keep] = _distance_to_segments(mid[keep], starts, ends) > tol
+    out.extend(np.array(sg) for sg in segments[keep])
+    for a, b in segments[crossing]:
         d = b - a
         ts = [0.0, 1.0]
         for p, q in zip(starts, ends):
