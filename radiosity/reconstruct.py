@@ -70,6 +70,13 @@ def vertex_values(vertices: np.ndarray, corners: np.ndarray, area: np.ndarray,
 RING_SPREAD = 1e-3
 
 
+def _corner_means(vertices: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(ne, 3) the mean of each element's corners (its centroid for triangles and parallelograms)."""
+    used = corners >= 0
+    safe = np.where(used, corners, corners[:, :1])
+    return (vertices[safe] * used[..., None]).sum(axis=1) / used.sum(axis=1)[:, None]
+
+
 def _ring_planes(out, vertices, corners, w, flat) -> None:
     """Replace ``out`` (nv, c) by the weighted least-squares plane through the values of each
     vertex's ring of elements (weights ``w`` (ne,), 0 for hidden ones), evaluated at the vertex
@@ -83,9 +90,8 @@ def _ring_planes(out, vertices, corners, w, flat) -> None:
     k, v = k[ok], v[ok]
     if len(k) == 0:
         return
-    n_corner = np.where(corners[:, 3] >= 0, 4, 3)
+    centroid = _corner_means(vertices, corners)
     safe = np.where(corners >= 0, corners, corners[:, :1])
-    centroid = (vertices[safe] * (corners >= 0)[..., None]).sum(axis=1) / n_corner[:, None]
     a, b, c = (vertices[safe[:, i]] for i in range(3))
     normal = np.cross(b - a, c - a)
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
@@ -169,8 +175,6 @@ def outline_vertices(corners: np.ndarray, visible: np.ndarray, hanging: np.ndarr
 def _extrapolate(out, outline, vertices, corners, visible, flat) -> None:
     """Replace ``out`` at outline vertices by the bounded least-squares plane (in place)."""
     ne = len(corners)
-    quad = corners[:, 3] >= 0
-    n_corner = np.where(quad, 4, 3)
     rows = np.repeat(np.arange(ne), 4)
     cols = corners.ravel()
     ok = (cols >= 0) & np.repeat(visible, 4)
@@ -179,13 +183,7 @@ def _extrapolate(out, outline, vertices, corners, visible, flat) -> None:
     order = np.argsort(cols, kind="stable")
     v_sorted, e_sorted = cols[order], rows[order]
     start = np.searchsorted(v_sorted, np.arange(len(vertices) + 1))
-    filled = np.maximum(n_corner, 1)
-    centroid = np.zeros((ne, 3))
-    for k in range(4):
-        idx = np.where(corners[:, k] >= 0, corners[:, k], corners[:, 0])
-        use = (corners[:, k] >= 0)[:, None]
-        centroid += np.where(use, vertices[idx], 0.0)
-    centroid /= filled[:, None]
+    centroid = _corner_means(vertices, corners)
 
     for v in np.flatnonzero(outline):
         ring = e_sorted[start[v]:start[v + 1]]

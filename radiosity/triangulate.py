@@ -98,32 +98,24 @@ def clip_segments(outline: np.ndarray, segments: np.ndarray, tol: float) -> list
     with np.errstate(divide="ignore", invalid="ignore"):
         t, u = _cross(w, e.transpose(2, 0, 1)) / den, _cross(w, d.transpose(2, 0, 1)) / den
     solid = np.abs(den) > 1e-12 * np.linalg.norm(d, axis=2) * np.linalg.norm(e, axis=2)
-    crossing = np.any(solid & (t > 0) & (t < 1) & (u >= -1e-9) & (u <= 1 + 1e-9), axis=1)
+    hit = solid & (t > 0) & (t < 1) & (u >= -1e-9) & (u <= 1 + 1e-9)
+    crossing = hit.any(axis=1)
     length = np.linalg.norm(b - a, axis=1)
     mid = 0.5 * (a + b)
     simple = ~crossing & (length > tol)
     keep = simple & inside_polygon(mid, outline)
     keep[keep] = _distance_to_segments(mid[keep], starts, ends) > tol
     out.extend(np.array(sg) for sg in segments[keep])
-    for a, b in segments[crossing]:
-        d = b - a
-        ts = [0.0, 1.0]
-        for p, q in zip(starts, ends):
-            e = q - p
-            den = _cross(d, e)
-            if abs(den) <= 1e-12 * np.linalg.norm(d) * np.linalg.norm(e):
-                continue
-            t, u = _cross(p - a, e) / den, _cross(p - a, d) / den
-            if 0.0 < t < 1.0 and -1e-9 <= u <= 1.0 + 1e-9:
-                ts.append(float(t))
+    for i in np.flatnonzero(crossing):
+        ts = np.concatenate([[0.0, 1.0], t[i][hit[i]]])
         ts.sort()
-        length = float(np.linalg.norm(d))
         for t0, t1 in zip(ts[:-1], ts[1:]):
-            if (t1 - t0) * length <= tol:
+            if (t1 - t0) * length[i] <= tol:
                 continue
-            mid = a + 0.5 * (t0 + t1) * d
-            if inside_polygon(mid[None], outline)[0] and _distance_to_segments(mid[None], starts, ends)[0] > tol:
-                out.append(np.array([a + t0 * d, a + t1 * d]))
+            piece = a[i] + np.array([[t0], [t1]]) * (b[i] - a[i])
+            centre = piece.mean(axis=0)[None]
+            if inside_polygon(centre, outline)[0] and _distance_to_segments(centre, starts, ends)[0] > tol:
+                out.append(piece)
     return out
 
 
