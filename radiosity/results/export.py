@@ -43,6 +43,7 @@ def to_polydata(sol: Solution):
     cd["radiosity"] = sol.radiosity
     cd["irradiance"] = sol.irradiance
     cd["direct"] = sol.direct
+    cd["caustic"] = sol.caustic
     cd["illuminance"] = sol.illuminance
     cd["luminance"] = sol.luminance
     cd["reflectance"] = sol.reflectance

@@ -34,6 +34,8 @@ class GridResult:
     """Illuminance on one sensor grid.
 
     points : (k, 3) m; normals : (k, 3); direct, indirect : (k, 3) lux (RGB)
+    caustic : (k, 3) lux (RGB), light from a source by way of specular surfaces only;
+        illuminance = direct + caustic + indirect
     shape : (nu, nv) of the full lattice; index : (k,) flat lattice index of each valid point
     axes : (origin (3,), u (3,), v (3,)) of the lattice, metres
     """
@@ -47,11 +49,16 @@ class GridResult:
     index: np.ndarray
     axes: tuple
     dropped: int = 0
+    caustic: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.caustic is None:
+            self.caustic = np.zeros_like(self.direct)
 
     @property
     def illuminance(self) -> np.ndarray:
         """(k,) lux, luminous (Y) total."""
-        return (self.direct + self.indirect) @ LUMINOUS
+        return (self.direct + self.caustic + self.indirect) @ LUMINOUS
 
     def stats(self) -> dict:
         return illuminance_stats(self.illuminance)
@@ -286,10 +293,10 @@ def surface_stats(scene, sol: Solution) -> list:
 
 
 def write_grid_csv(path: Path, g: GridResult) -> None:
-    d, i = g.direct @ LUMINOUS, g.indirect @ LUMINOUS
-    lines = ["x,y,z,illuminance,direct,indirect"]
-    lines += [f"{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},{e:.6g},{a:.6g},{b:.6g}"
-              for p, e, a, b in zip(g.points, d + i, d, i)]
+    d, c, i = g.direct @ LUMINOUS, g.caustic @ LUMINOUS, g.indirect @ LUMINOUS
+    lines = ["x,y,z,illuminance,direct,indirect,caustic"]
+    lines += [f"{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},{e:.6g},{a:.6g},{b:.6g},{k:.6g}"
+              for p, e, a, b, k in zip(g.points, d + c + i, d, i, c)]
     atomic_write(path, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
 
 
@@ -334,6 +341,7 @@ def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | No
         st = g.stats()
         st["direct_avg"] = float((g.direct @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["indirect_avg"] = float((g.indirect @ LUMINOUS).mean()) if len(g.points) else 0.0
+        st["caustic_avg"] = float((g.caustic @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["dropped_points"] = g.dropped
         report["grids"][g.name] = st
     report.update(extra or {})

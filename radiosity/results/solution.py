@@ -34,6 +34,9 @@ class Solution:
     vertices : (nv, 3) float64 m; elem_corners : (ne, 4) int64 (-1 = triangle)
     radiosity : (ne, 3) lm/m2; irradiance : (ne, 3) lux, of which ``direct`` (ne, 3) lux came
     straight from luminaires; reflectance, emittance : (ne, 3)
+    caustic : (ne,) lux, the luminous part of ``irradiance`` that came from a source by way of
+        specular surfaces only (mirror images, beam-traced caustic polygons, illumination maps);
+        zeros where the scene has no specular path
     area : (ne,) m2; normal, centroid : (ne, 3); surface_id, material_id, patch_id : (ne,) int64
     hidden : (ne,) bool, enclosed elements (under furniture), excluded from the solve
     hanging : (h, 3) int64 rows (vertex, a, b): T-vertices of adaptive refinement, whose vertex
@@ -57,10 +60,15 @@ class Solution:
     direct: np.ndarray
     hanging: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     summary: dict = field(default_factory=dict)
+    caustic: np.ndarray | None = None
 
     ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
               "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",
-              "hidden", "hanging")
+              "hidden", "hanging", "caustic")
+
+    def __post_init__(self):
+        if self.caustic is None:
+            self.caustic = np.zeros(len(self.area))
 
     @property
     def illuminance(self) -> np.ndarray:

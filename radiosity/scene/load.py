@@ -1,7 +1,7 @@
 """The scene file (TOML) read into a validated `radiosity.scene.model.Scene`.
 
 Everything is converted to metres on the way in. Every key nobody reads, every missing file, every
-out-of-range value is an `InputError` naming the file and the key (`_Table` keeps count of the
+out-of-range value is an `InputError` naming the file and the key (`Table` keeps count of the
 keys read). The format is in DESIGN.md and in `radiosity.scene.model`.
 """
 
@@ -24,7 +24,7 @@ from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene
 # Reading helpers: each knows the file and the key path, so every error is one precise line.
 
 
-class _Table:
+class Table:
     """A TOML table being read; remembers which keys were read so the rest can be rejected."""
 
     def __init__(self, file: Path, key: str, data):
@@ -94,7 +94,7 @@ def _describe(value) -> str:
     return f"{type(value).__name__} {value!r}"[:60]
 
 
-def _number(table: _Table, name, value, *, minimum=None, maximum=None, below=None, integer=False):
+def _number(table: Table, name, value, *, minimum=None, maximum=None, below=None, integer=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise table.error(name, f"expected a number, got {_describe(value)}")
     if not math.isfinite(value):
@@ -110,13 +110,13 @@ def _number(table: _Table, name, value, *, minimum=None, maximum=None, below=Non
     return int(value) if integer else float(value)
 
 
-def _vector(table: _Table, name, value, n) -> np.ndarray:
+def _vector(table: Table, name, value, n) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) != n:
         raise table.error(name, f"expected a list of {n} numbers, got {_describe(value)}")
     return np.array([_number(table, name, v) for v in value], dtype=np.float64)
 
 
-def _points(table: _Table, name, value) -> np.ndarray:
+def _points(table: Table, name, value) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) < 3:
         raise table.error(name, "expected a list of at least 3 points [x, y, z]")
     return np.array([_vector(table, name, p, 3) for p in value], dtype=np.float64)
@@ -137,8 +137,8 @@ def load_scene(path) -> Scene:
     except UnicodeDecodeError:
         raise InputError(path, None, "not a UTF-8 text file") from None
 
-    top = _Table(path, "", data)
-    head = _Table(path, "scene", top.raw("scene", {}))
+    top = Table(path, "", data)
+    head = Table(path, "scene", top.raw("scene", {}))
     name = head.string("name", path.parent.name or path.stem)
     unit = head.string("length_unit", "m", choices=list(LENGTH_UNITS))
     up = head.vector("up", default=[0, 0, 1])
@@ -166,12 +166,12 @@ def load_scene(path) -> Scene:
                  length_unit=unit, referenced_files=files)
 
 
-def _read_materials(top: _Table) -> list:
+def _read_materials(top: Table) -> list:
     raw = top.raw("materials", {})
-    table = _Table(top.file, "materials", raw)
+    table = Table(top.file, "materials", raw)
     materials = []
     for name in raw:
-        m = _Table(top.file, f"materials.{name}", table.raw(name))
+        m = Table(top.file, f"materials.{name}", table.raw(name))
         spec = m.color("specular", 0.0, maximum=1.0)
         trans = m.color("transmittance", 0.0, maximum=1.0)
         # a plain surface defaults to a mid grey; a mirror or a pane to no diffuse part
@@ -195,20 +195,20 @@ def _read_materials(top: _Table) -> list:
     return materials
 
 
-def _material_id(t: _Table, name: str, materials: list, key="material") -> int:
+def _material_id(t: Table, name: str, materials: list, key="material") -> int:
     names = [m.name for m in materials]
     if name not in names:
         raise t.error(key, f"material '{name}' is not defined in [materials]")
     return names.index(name)
 
 
-def _read_surfaces(top: _Table, materials: list, scale: float, folder: Path) -> list:
+def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> list:
     raw = top.raw("surfaces", [])
     if not isinstance(raw, list):
         raise top.error("surfaces", "expected an array of tables [[surfaces]]")
     surfaces = []
     for i, entry in enumerate(raw):
-        t = _Table(top.file, f"surfaces[{i}]", entry)
+        t = Table(top.file, f"surfaces[{i}]", entry)
         kinds = [k for k in ("mesh", "box", "polygon") if t.has(k)]
         if len(kinds) != 1:
             raise t.error(None, "needs exactly one of mesh, box, polygon")
@@ -232,12 +232,12 @@ def _read_surfaces(top: _Table, materials: list, scale: float, folder: Path) -> 
     return surfaces
 
 
-def _missing(t: _Table, key: str):
+def _missing(t: Table, key: str):
     raise t.error(key, "is required")
 
 
-def _box_surface(t: _Table, materials, scale):
-    box = _Table(t.file, t.sub("box"), t.raw("box"))
+def _box_surface(t: Table, materials, scale):
+    box = Table(t.file, t.sub("box"), t.raw("box"))
     lo = box.vector("min") if box.has("min") else _missing(box, "min")
     hi = box.vector("max") if box.has("max") else _missing(box, "max")
     box.finish()
@@ -249,7 +249,7 @@ def _box_surface(t: _Table, materials, scale):
     return polygons, [mid] * len(polygons)
 
 
-def _check_polygon(t: _Table, key: str, poly: np.ndarray):
+def _check_polygon(t: Table, key: str, poly: np.ndarray):
     diameter = float(np.max(np.linalg.norm(poly[:, None] - poly[None], axis=-1)))
     normal, area = polygon_normal_area(poly)
     if diameter == 0 or area <= tolerances.DEGENERATE_AREA * diameter**2:
@@ -261,7 +261,7 @@ def _check_polygon(t: _Table, key: str, poly: np.ndarray):
         raise t.error(key, "polygon edges cross each other")
 
 
-def _mesh_surface(t: _Table, materials, scale, folder: Path):
+def _mesh_surface(t: Table, materials, scale, folder: Path):
     rel = t.string("mesh")
     file = (folder / rel).resolve()
     unit = t.string("length_unit", None, choices=list(LENGTH_UNITS))
@@ -269,7 +269,7 @@ def _mesh_surface(t: _Table, materials, scale, folder: Path):
         scale = LENGTH_UNITS[unit]
     override = t.string("material")
     mapping_raw = t.raw("materials", {})
-    mapping = _Table(t.file, t.sub("materials"), mapping_raw)
+    mapping = Table(t.file, t.sub("materials"), mapping_raw)
     rename = {k: mapping.string(k) for k in mapping_raw}
     mapping.finish()
     if not file.is_file():
@@ -295,14 +295,14 @@ def _mesh_surface(t: _Table, materials, scale, folder: Path):
     return polygons, ids
 
 
-def _read_luminaires(top: _Table, scale: float, folder: Path) -> list:
+def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
     raw = top.raw("luminaires", [])
     if not isinstance(raw, list):
         raise top.error("luminaires", "expected an array of tables [[luminaires]]")
     out = []
     names = set()
     for i, entry in enumerate(raw):
-        t = _Table(top.file, f"luminaires[{i}]", entry)
+        t = Table(top.file, f"luminaires[{i}]", entry)
         name = t.string("name", f"luminaire-{i}")
         if name in names:
             raise t.error("name", f"duplicate luminaire name '{name}'")
@@ -330,13 +330,13 @@ def _read_luminaires(top: _Table, scale: float, folder: Path) -> list:
     return out
 
 
-def _read_grids(top: _Table, scale: float) -> list:
+def _read_grids(top: Table, scale: float) -> list:
     raw = top.raw("grids", [])
     if not isinstance(raw, list):
         raise top.error("grids", "expected an array of tables [[grids]]")
     out = []
     for i, entry in enumerate(raw):
-        t = _Table(top.file, f"grids[{i}]", entry)
+        t = Table(top.file, f"grids[{i}]", entry)
         name = t.string("name", f"grid-{i}")
         spacing = t.number("spacing") if t.has("spacing") else _missing(t, "spacing")
         if spacing <= 0:
@@ -357,13 +357,13 @@ def _read_grids(top: _Table, scale: float) -> list:
     return out
 
 
-def _read_views(top: _Table, scale: float, up: np.ndarray) -> list:
+def _read_views(top: Table, scale: float, up: np.ndarray) -> list:
     raw = top.raw("views", [])
     if not isinstance(raw, list):
         raise top.error("views", "expected an array of tables [[views]]")
     out = []
     for i, entry in enumerate(raw):
-        t = _Table(top.file, f"views[{i}]", entry)
+        t = Table(top.file, f"views[{i}]", entry)
         name = t.string("name", f"view-{i}")
         eye = (t.vector("eye") if t.has("eye") else _missing(t, "eye")) * scale
         look = (t.vector("look_at") if t.has("look_at") else _missing(t, "look_at")) * scale
@@ -378,7 +378,7 @@ def _read_views(top: _Table, scale: float, up: np.ndarray) -> list:
         aperture = t.number("aperture", 0.0, minimum=0.0) * scale
         focus = t.number("focus_distance", float(np.linalg.norm(look - eye) / scale), minimum=0.0) * scale
         samples = t.number("samples", 16, minimum=1, integer=True)
-        shutter = _Table(t.file, t.sub("shutter"), t.raw("shutter", {}))
+        shutter = Table(t.file, t.sub("shutter"), t.raw("shutter", {}))
         s_open = shutter.number("open", 0.0)
         s_close = shutter.number("close", 1.0)
         if s_close < s_open:
@@ -404,9 +404,9 @@ SOLVE_KEYS = {
 ZERO_MEANS_OFF = ("subdivision_threshold",)
 
 
-def _read_solve(top: _Table) -> dict:
+def _read_solve(top: Table) -> dict:
     """The ``[solve]`` table, type-checked; `presets.resolve_settings` applies presets and ranges."""
-    t = _Table(top.file, "solve", top.raw("solve", {}))
+    t = Table(top.file, "solve", top.raw("solve", {}))
     out = {}
     for key, kind in SOLVE_KEYS.items():
         if not t.has(key):

@@ -129,6 +129,12 @@ class Scene:
     solve: dict = field(default_factory=dict)
     length_unit: str = "m"
     referenced_files: tuple = ()  # mesh files (photometry files are on the luminaires)
+    # optional tables, each validated by the module that models it (None: not in the scene)
+    site: object = None  # [site]: radiosity.daylight
+    sky: object = None  # [sky]
+    sun: object = None  # [sun]
+    photons: object = None  # [photons]: raytrace.photons
+    medium: object = None  # [medium]: raytrace.medium
 
     @property
     def unit_scale(self) -> float:
