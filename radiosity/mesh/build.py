@@ -105,7 +105,7 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
     max_element_area = min(max_element_area, max_patch_area)
     out = MeshBuilder()
     polygon_index = 0
-    per_surface = [merge_parallelograms(s.polygons, s.material_ids) if s.kind == "mesh"
+    per_surface = [merge_parallelograms(s.polygons, s.material_ids) if s.kind in ("mesh", "radiance", "ifc")
                    else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
     edges = np.array([[p[k], p[(k + 1) % len(p)]] for polys in per_surface for p, _ in polys
                       for k in range(len(p))])

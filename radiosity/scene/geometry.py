@@ -134,3 +134,27 @@ def subtriangle_centroids(n: int) -> np.ndarray:
             if i + j < n - 1:
                 bary.append(((3 * i + 2) / (3 * n), (3 * j + 2) / (3 * n)))
     return np.array(bary)
+
+
+def seamed_polygon_triangles(poly: np.ndarray, normal: np.ndarray | None = None) -> np.ndarray:
+    """Triangles (m, 3, 3) float64 covering a planar outline that touches itself, as a polygon
+    with a hole drawn with a seam (Radiance's and many CAD exports' way of cutting a window
+    into a wall): GEOS's make_valid splits the outline into its area (outer ring and holes),
+    which a constrained Delaunay triangulation covers; each triangle counter-clockwise about
+    ``normal`` (default: the outline's Newell normal)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    n = polygon_normal_area(poly)[0] if normal is None else np.asarray(normal, dtype=np.float64)
+    frame = plane_frame(poly, n)
+    o, u, v = frame
+    xy = to_plane(poly, frame)
+    area = shapely.make_valid(shapely.Polygon(xy))
+    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(area))
+    out = []
+    for t in tris:
+        c = np.asarray(t.exterior.coords)[:3]
+        if abs(_signed_areas(c[None])[0]) <= 0:
+            continue
+        if _signed_areas(c[None])[0] < 0:
+            c = c[[0, 2, 1]]
+        out.append(o + c[:, :1] * u + c[:, 1:] * v)
+    return np.array(out, dtype=np.float64).reshape(-1, 3, 3)

@@ -209,9 +209,9 @@ def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> l
     surfaces = []
     for i, entry in enumerate(raw):
         t = Table(top.file, f"surfaces[{i}]", entry)
-        kinds = [k for k in ("mesh", "box", "polygon") if t.has(k)]
+        kinds = [k for k in ("mesh", "box", "polygon", "radiance", "ifc") if t.has(k)]
         if len(kinds) != 1:
-            raise t.error(None, "needs exactly one of mesh, box, polygon")
+            raise t.error(None, "needs exactly one of mesh, box, polygon, radiance, ifc")
         kind = kinds[0]
         label = t.string("name", f"{kind}-{i}")
         motion = t.vector("motion", default=[0.0, 0.0, 0.0]) * scale
@@ -222,10 +222,14 @@ def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> l
             poly = _points(t, "polygon", t.raw("polygon")) * scale
             _check_polygon(t, "polygon", poly)
             polygons, ids = [poly], [mid]
-        else:
+        elif kind == "mesh":
             polygons, ids = _mesh_surface(t, materials, scale, folder)
+        else:
+            from radiosity.scene.exchange.surfaces import imported_surface
+
+            polygons, ids = imported_surface(t, kind, materials, scale, folder)
         t.finish()
-        source = (folder / t.data["mesh"]).resolve() if kind == "mesh" else None
+        source = (folder / t.data[kind]).resolve() if kind in ("mesh", "radiance", "ifc") else None
         surfaces.append(Surface(index=i, kind=kind, label=label, polygons=polygons,
                                 material_ids=np.asarray(ids, dtype=np.int64), source=source,
                                 motion=motion))

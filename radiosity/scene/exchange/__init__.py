@@ -1,0 +1,1 @@
+"""Scenes from other tools: Radiance (.rad), IFC, glTF materials and lights."""
