@@ -148,10 +148,12 @@ def load_scene(path) -> Scene:
     scale = LENGTH_UNITS[unit]
 
     materials = _read_materials(top)
-    surfaces = _read_surfaces(top, materials, scale, path.parent)
+    imported_lights = []
+    surfaces = _read_surfaces(top, materials, scale, path.parent, imported_lights)
     if not surfaces:
         raise InputError(path, "surfaces", "the scene has no surfaces")
     luminaires = _read_luminaires(top, scale, path.parent)
+    luminaires += _imported_luminaires(path, imported_lights, {l.name for l in luminaires})
     grids = _read_grids(top, scale)
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
@@ -202,7 +204,8 @@ def _material_id(t: Table, name: str, materials: list, key="material") -> int:
     return names.index(name)
 
 
-def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> list:
+def _read_surfaces(top: Table, materials: list, scale: float, folder: Path, lights: list | None = None) -> list:
+    """The scene's surfaces; ``lights`` collects the lights of imported files (glTF)."""
     raw = top.raw("surfaces", [])
     if not isinstance(raw, list):
         raise top.error("surfaces", "expected an array of tables [[surfaces]]")
@@ -223,7 +226,7 @@ def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> l
             _check_polygon(t, "polygon", poly)
             polygons, ids = [poly], [mid]
         elif kind == "mesh":
-            polygons, ids = _mesh_surface(t, materials, scale, folder)
+            polygons, ids = _mesh_surface(t, materials, scale, folder, lights)
         else:
             from radiosity.scene.exchange.surfaces import imported_surface
 
@@ -265,7 +268,7 @@ def _check_polygon(t: Table, key: str, poly: np.ndarray):
         raise t.error(key, "polygon edges cross each other")
 
 
-def _mesh_surface(t: Table, materials, scale, folder: Path):
+def _mesh_surface(t: Table, materials, scale, folder: Path, lights: list | None = None):
     rel = t.string("mesh")
     file = (folder / rel).resolve()
     unit = t.string("length_unit", None, choices=list(LENGTH_UNITS))
@@ -283,12 +286,35 @@ def _mesh_surface(t: Table, materials, scale, folder: Path):
     except MeshFileError as exc:
         raise t.error("mesh", str(exc)) from None
     polygons, ids = [], []
-    names = [m.name for m in materials]
+    gltf = file.suffix.lower() in (".gltf", ".glb")
+    file_materials = None
+    use_lights = t.raw("lights", True)
+    if not isinstance(use_lights, bool):
+        raise t.error("lights", "expected true or false")
+    if gltf and lights is not None and use_lights:
+        from radiosity.scene.exchange.gltf import GltfError, gltf_lights
+
+        try:
+            lights.extend(gltf_lights(file, scale))
+        except GltfError as exc:
+            raise InputError(file, None, str(exc)) from None
     for part in parts:
+        names = [m.name for m in materials]
         if override is not None:
             mid = _material_id(t, override, materials)
         else:
             mname = rename.get(part.material or part.name, part.material or part.name)
+            if mname not in names and gltf:
+                from radiosity.scene.exchange.gltf import GltfError, gltf_materials
+                from radiosity.scene.exchange.surfaces import material_index
+
+                try:
+                    file_materials = gltf_materials(file) if file_materials is None else file_materials
+                except GltfError as exc:
+                    raise InputError(file, None, str(exc)) from None
+                if mname in file_materials:
+                    names.append(mname)
+                    material_index(file, mname, file_materials, materials)
             if mname not in names:
                 raise t.error("mesh", f"mesh material '{mname}' in '{rel}' is not defined in [materials] (set material = or materials = {{ {mname} = \"...\" }})")
             mid = names.index(mname)
@@ -331,6 +357,24 @@ def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
         out.append(Luminaire(name=name, position=position, aim=aim / np.linalg.norm(aim),
                              rotation=rotation, dimming=dimming, color=color,
                              intensity=intensity, photometry=path))
+    return out
+
+
+def _imported_luminaires(path: Path, lights: list, taken: set) -> list:
+    """Luminaires of the lights imported files bring (radiosity.scene.exchange.gltf.GltfLight);
+    a name already taken gets a numeric suffix."""
+    from radiosity.scene.exchange.gltf import spot_photometry
+
+    out = []
+    for light in lights:
+        name, k = light.name, 2
+        while name in taken:
+            name, k = f"{light.name}-{k}", k + 1
+        taken.add(name)
+        dist = spot_photometry(light, str(path)) if light.cone is not None else None
+        out.append(Luminaire(name=name, position=light.position, aim=light.aim, rotation=0.0,
+                             dimming=1.0, color=light.color, intensity=None if dist else light.intensity,
+                             photometry=None, distribution=dist))
     return out
 
 

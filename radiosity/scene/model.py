@@ -81,6 +81,7 @@ class Luminaire:
     color: np.ndarray  # (3,) multiplier per channel
     intensity: float | None  # cd, for a bare point source
     photometry: Path | None
+    distribution: object = None  # a candela table (Photometry) from an imported file (glTF spot)
 
 
 @dataclass(frozen=True)

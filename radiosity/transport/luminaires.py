@@ -85,10 +85,14 @@ def make_sources(scene, *, dim: dict | None = None) -> list[Source]:
         frame = luminaire_frame(lum.aim, lum.rotation)
         # IES tilt factors for this mounting (radiosity.scene.photometry.tilt)
         phot = load_photometry(lum.photometry).mounted(frame, scene.up) if lum.photometry is not None else None
+        if phot is None and lum.distribution is not None:
+            phot = lum.distribution.mounted(frame, scene.up)
         ident = hashlib.sha256()
         ident.update(np.concatenate([lum.position, frame.ravel()]).tobytes())
-        if phot is not None:
+        if lum.photometry is not None:
             ident.update(lum.photometry.read_bytes())
+        elif phot is not None:
+            ident.update(np.ascontiguousarray(phot.candela).tobytes())
         else:
             ident.update(repr(float(lum.intensity)).encode())
         scale = lum.dimming * dim.get(lum.name, 1.0) * lum.color

@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from radiosity.scene.exchange.materials import ImportedMaterial
+
 #: facets around a full circle when a ring, sphere, cylinder or cone is tessellated
 SEGMENTS = 24
 #: lm/W: Radiance's luminous efficacy of its white (WHTEFFICACY), radiance units to cd/m2
@@ -57,23 +59,9 @@ class RadianceError(ValueError):
 
 
 @dataclass(frozen=True)
-class RadianceMaterial:
-    """A Radiance material as the scene's material keys (see `radiosity.scene.model.Material`);
-    (3,) float64 arrays, emittance in lm/m2."""
-
-    name: str
-    reflectance: np.ndarray
-    specular: np.ndarray
-    transmittance: np.ndarray
-    emittance: np.ndarray
-    ior: float = 1.5
-    roughness: float = 0.0
-
-
-@dataclass(frozen=True)
 class RadianceScene:
     """polygons : list of (k, 3) float64, metres; material_names : one per polygon;
-    materials : {name: RadianceMaterial} of every material the file defines and uses."""
+    materials : {name: ImportedMaterial} of every material the file defines and uses."""
 
     polygons: list
     material_names: list
@@ -256,7 +244,7 @@ def _radiance_env(where) -> dict:
 
 
 def _material_of(p: _Primitive, defs: dict, skip: set):
-    """The RadianceMaterial a primitive's modifier names (following aliases and skipped
+    """The ImportedMaterial a primitive's modifier names (following aliases and skipped
     patterns), or None for ``void``."""
     name = p.modifier
     seen = set()
@@ -278,7 +266,7 @@ def _material_of(p: _Primitive, defs: dict, skip: set):
         return _material(d, defs, skip)
 
 
-def _material(d: _Primitive, defs: dict, skip: set) -> RadianceMaterial:
+def _material(d: _Primitive, defs: dict, skip: set) -> ImportedMaterial:
     if d.modifier != "void" and not _skipped_chain(d.modifier, defs, skip):
         mod = defs.get(d.modifier)
         kind = mod.type if mod is not None else "undefined"
@@ -296,20 +284,20 @@ def _material(d: _Primitive, defs: dict, skip: set) -> RadianceMaterial:
         rgb = need(5, "red green blue specularity roughness")
         spec, rough = r[3], r[4]
         specular = rgb * spec if d.type == "metal" else np.full(3, spec)
-        return RadianceMaterial(d.name, rgb * (1 - spec), specular, zero, zero, roughness=float(min(max(rough, 0), 1)))
+        return ImportedMaterial(d.name, rgb * (1 - spec), specular, zero, zero, roughness=float(min(max(rough, 0), 1)))
     if d.type == "trans":
         rgb = need(7, "red green blue specularity roughness transmissivity transmitted-specular")
         if r[5] > 0:
             raise RadianceError(d.where, f"trans '{d.name}' transmits {r[5]:g}: diffuse transmission is "
                                 "not modelled (a pane is glass; add skip = [\"trans\"])")
-        return RadianceMaterial(d.name, rgb * (1 - r[3]), np.full(3, r[3]), zero, zero, roughness=float(min(max(r[4], 0), 1)))
+        return ImportedMaterial(d.name, rgb * (1 - r[3]), np.full(3, r[3]), zero, zero, roughness=float(min(max(r[4], 0), 1)))
     if d.type == "glass":
         rgb = need(3, "red green blue transmissivity")
         ior = r[3] if len(r) >= 4 else GLASS_IOR
-        return RadianceMaterial(d.name, zero, zero, rgb, zero, ior=float(ior))
+        return ImportedMaterial(d.name, zero, zero, rgb, zero, ior=float(ior))
     if d.type == "mirror":
         rgb = need(3, "red green blue reflectance")
-        return RadianceMaterial(d.name, zero, rgb, zero, zero)
+        return ImportedMaterial(d.name, zero, rgb, zero, zero)
     if d.type in ("light", "glow", "illum"):
         rgb = need(3, "red green blue radiance")
         emittance = math.pi * EFFICACY * rgb
@@ -318,7 +306,7 @@ def _material(d: _Primitive, defs: dict, skip: set) -> RadianceMaterial:
             alt = defs.get(d.strings[0])
             if alt is not None and alt.type in MATERIALS and alt.type not in ("light", "glow", "illum"):
                 reflectance = _material(alt, defs, skip).reflectance
-        return RadianceMaterial(d.name, reflectance, zero, zero, emittance)
+        return ImportedMaterial(d.name, reflectance, zero, zero, emittance)
     raise RadianceError(d.where, f"'{d.type}' is not a material this tool maps")
 
 

@@ -58,7 +58,7 @@ def imported_surface(t, kind: str, materials: list, scale: float, folder: Path):
         rename = {}  # the IFC reader applied the table (element name, material, class)
     polygons, names = _checked_polygons(file, imported.polygons, imported.material_names)
     defined = imported.materials
-    ids = [_material_index(file, rename.get(n, n), defined, materials) for n in names]
+    ids = [material_index(file, rename.get(n, n), defined, materials) for n in names]
     if not polygons:
         raise InputError(file, None, "the file has no surfaces this tool reads")
     return polygons, ids
@@ -86,7 +86,7 @@ def _checked_polygons(file: Path, polygons: list, names: list):
     return out, out_names
 
 
-def _material_index(file: Path, name: str, defined: dict, materials: list) -> int:
+def material_index(file: Path, name: str, defined: dict, materials: list) -> int:
     names = [m.name for m in materials]
     if name in names:
         return names.index(name)
