@@ -148,13 +148,17 @@ def load_scene(path) -> Scene:
     scale = LENGTH_UNITS[unit]
 
     materials = _read_materials(top)
-    imported_lights = []
-    surfaces = _read_surfaces(top, materials, scale, path.parent, imported_lights)
+    imported = {"lights": [], "spaces": []}
+    surfaces = _read_surfaces(top, materials, scale, path.parent, imported)
     if not surfaces:
         raise InputError(path, "surfaces", "the scene has no surfaces")
     luminaires = _read_luminaires(top, scale, path.parent)
-    luminaires += _imported_luminaires(path, imported_lights, {l.name for l in luminaires})
+    luminaires += _imported_luminaires(path, imported["lights"], {l.name for l in luminaires})
     grids = _read_grids(top, scale)
+    if not grids and imported["spaces"]:
+        from radiosity.scene.exchange.ifc import space_grids
+
+        grids = space_grids(imported["spaces"])  # a work plane per IfcSpace, as designers expect
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
     top.finish()
@@ -204,8 +208,10 @@ def _material_id(t: Table, name: str, materials: list, key="material") -> int:
     return names.index(name)
 
 
-def _read_surfaces(top: Table, materials: list, scale: float, folder: Path, lights: list | None = None) -> list:
-    """The scene's surfaces; ``lights`` collects the lights of imported files (glTF)."""
+def _read_surfaces(top: Table, materials: list, scale: float, folder: Path, imported: dict | None = None) -> list:
+    """The scene's surfaces; ``imported`` ({"lights": [], "spaces": []}) collects the lights and
+    the IfcSpaces of imported files (glTF, IFC)."""
+    imported = {"lights": [], "spaces": []} if imported is None else imported
     raw = top.raw("surfaces", [])
     if not isinstance(raw, list):
         raise top.error("surfaces", "expected an array of tables [[surfaces]]")
@@ -226,11 +232,11 @@ def _read_surfaces(top: Table, materials: list, scale: float, folder: Path, ligh
             _check_polygon(t, "polygon", poly)
             polygons, ids = [poly], [mid]
         elif kind == "mesh":
-            polygons, ids = _mesh_surface(t, materials, scale, folder, lights)
+            polygons, ids = _mesh_surface(t, materials, scale, folder, imported["lights"])
         else:
             from radiosity.scene.exchange.surfaces import imported_surface
 
-            polygons, ids = imported_surface(t, kind, materials, scale, folder)
+            polygons, ids = imported_surface(t, kind, materials, scale, folder, imported["spaces"])
         t.finish()
         source = (folder / t.data[kind]).resolve() if kind in ("mesh", "radiance", "ifc") else None
         surfaces.append(Surface(index=i, kind=kind, label=label, polygons=polygons,

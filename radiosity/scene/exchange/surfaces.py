@@ -20,9 +20,9 @@ from radiosity.scene.geometry import is_simple_polygon, polygon_normal_area, sea
 from radiosity.scene.model import LENGTH_UNITS, Material
 
 
-def imported_surface(t, kind: str, materials: list, scale: float, folder: Path):
+def imported_surface(t, kind: str, materials: list, scale: float, folder: Path, spaces: list | None = None):
     """(polygons, material ids) of the entry ``t`` (a `radiosity.scene.load.Table`), appending
-    the file's new materials to ``materials``."""
+    the file's new materials to ``materials`` and an IFC file's IfcSpaces to ``spaces``."""
     rel = t.string(kind)
     file = (folder / rel).resolve()
     unit = t.string("length_unit", None, choices=list(LENGTH_UNITS))
@@ -56,6 +56,8 @@ def imported_surface(t, kind: str, materials: list, scale: float, folder: Path):
         except IfcError as exc:
             raise InputError(file, exc.where, str(exc)) from None
         rename = {}  # the IFC reader applied the table (element name, material, class)
+        if spaces is not None:
+            spaces.extend(imported.spaces)
     polygons, names = _checked_polygons(file, imported.polygons, imported.material_names)
     defined = imported.materials
     ids = [material_index(file, rename.get(n, n), defined, materials) for n in names]
