@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="radiosity", description="Radiosity lighting simulation.")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                         help="solve, analyze, batch, render, view or export (COMMAND --help for its options)")
+                         help="solve, analyze, batch, render, view, export or report (COMMAND --help for its options)")
 
     s = sub.add_parser("solve", help="solve a scene and write OUT/solution.{vtp,npz}, summary.json",
                        description="Mesh, form factors, direct light and solve; writes OUT/solution.vtp, "
@@ -36,6 +36,14 @@ def build_parser() -> argparse.ArgumentParser:
     _solver_options(a)
     a.add_argument("--dim", action="append", default=[], metavar="NAME=FACTOR",
                    help="dim a luminaire for a what-if run (repeatable); reuses cached form factors")
+    a.add_argument("--report", type=Path, metavar="FILE", help="also write the lighting report (.html or .pdf)")
+
+    rp = sub.add_parser("report", help="the lighting report of an analyzed folder: FILE.html or FILE.pdf",
+                        description="Cover, luminaire schedule, a plan with the false-colour map and "
+                        "isolines per grid, EN 12464-1 checks, daylight factors, glare, renders and "
+                        "surfaces, from a folder `radiosity analyze` wrote.")
+    rp.add_argument("folder", type=Path, help="a folder written by `radiosity analyze`")
+    rp.add_argument("-o", "--out", type=Path, required=True, help="the report: .html (self-contained) or .pdf")
 
     b = sub.add_parser("batch", help="analyze many scenes in parallel on dask.distributed",
                        description="`analyze` for many scenes on dask.distributed: OUT/<scene>/ each and "
@@ -188,6 +196,20 @@ def cmd_analyze(args) -> int:
             log(f"{name}: E_avg {st['E_avg']:.1f} lx, E_min {st['E_min']:.1f}, E_max {st['E_max']:.1f}, "
                 f"U0 {st['U0']:.2f}, {st['points']} points")
         log(f"wrote {args.out}/report.json and {args.out}/grids/")
+    if args.report is not None:
+        from radiosity.results.report import write_report_file
+
+        write_report_file(args.out, args.report)
+        if log:
+            log(f"wrote {args.report}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from radiosity.results.report import write_report_file
+
+    path = write_report_file(args.folder, args.out)
+    print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
@@ -303,7 +325,8 @@ def main(argv=None) -> int:
     try:
         _check_out(args)
         return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
-                "render": cmd_render, "view": cmd_view, "export": cmd_export}[args.command](args)
+                "render": cmd_render, "view": cmd_view, "export": cmd_export,
+                "report": cmd_report}[args.command](args)
     except InputError as exc:
         print(f"radiosity: error: {exc.one_line()}", file=sys.stderr)
         return 2

@@ -406,9 +406,27 @@ def _read_grids(top: Table, scale: float) -> list:
             if np.linalg.norm(np.cross(u, v)) == 0:
                 raise t.error("v", "u and v must not be parallel")
             grid = Grid(name=name, spacing=spacing * scale, origin=origin, u=u, v=v)
+        grid = _grid_requirements(t, grid)
         t.finish()
         out.append(grid)
     return out
+
+
+def _grid_requirements(t: Table, grid: Grid) -> Grid:
+    """A grid's task requirements for the report: ``required = { E_m = lux, U_o = ratio }``
+    (EN 12464-1 maintained illuminance and uniformity) and ``UGR_L``."""
+    from dataclasses import replace
+
+    required = None
+    if t.has("required"):
+        r = Table(t.file, t.sub("required"), t.raw("required"))
+        required = {"E_m": r.number("E_m", None, minimum=0.0), "U_o": r.number("U_o", None, minimum=0.0, maximum=1.0)}
+        r.finish()
+        required = {k: v for k, v in required.items() if v is not None}
+        if not required:
+            raise t.error("required", "names neither E_m nor U_o")
+    ugr = t.number("UGR_L", None, minimum=0.0, maximum=40.0)
+    return replace(grid, required=required, ugr_limit=ugr)
 
 
 def _read_views(top: Table, scale: float, up: np.ndarray) -> list:

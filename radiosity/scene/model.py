@@ -95,6 +95,8 @@ class Grid:
     origin: np.ndarray | None = None  # (3,) metres
     u: np.ndarray | None = None  # (3,) metres
     v: np.ndarray | None = None  # (3,) metres
+    required: dict | None = None  # EN 12464-1 task requirement {"E_m": lux, "U_o": ratio}
+    ugr_limit: float | None = None  # `UGR_L`, the task's glare limit
 
 
 @dataclass(frozen=True)
