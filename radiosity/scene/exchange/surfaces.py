@@ -49,6 +49,9 @@ def imported_surface(t, kind: str, materials: list, scale: float, folder: Path, 
     else:
         from radiosity.scene.exchange.ifc import IfcError, read_ifc
 
+        if unit is None:
+            scale = 1.0  # ifcopenshell gives metres whatever the file's own unit; the scene's unit is not the file's
+
         storey = t.string("storey", None)
         space = t.string("space", None)
         try:
