@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="radiosity", description="Radiosity lighting simulation.")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                         help="solve, analyze, batch, render, view or export (COMMAND --help for its options)")
+                         help="solve, analyze, batch, render, view, export or annual (COMMAND --help for its options)")
 
     s = sub.add_parser("solve", help="solve a scene and write OUT/solution.{vtp,npz}, summary.json",
                        description="Mesh, form factors, direct light and solve; writes OUT/solution.vtp, "
@@ -72,6 +72,24 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--exposure", type=float, help="exposure (default: automatic)")
     v.add_argument("--false-color", action="store_true", help="false-colour luminance")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+    n = sub.add_parser("annual", help="annual daylight metrics from a weather file: OUT/annual/*.csv, OUT/report.json",
+                       description="Hourly Perez skies from an EPW weather file through daylight coefficients: "
+                       "per point DA, UDI and direct-sun hours in OUT/annual/NAME.csv, per grid sDA and "
+                       "ASE (IES LM-83) in OUT/report.json.")
+    n.add_argument("scene", type=Path, help="the scene file (.toml)")
+    n.add_argument("--weather", type=Path, required=True, help="an EPW weather file (.epw or .epw.gz)")
+    n.add_argument("-o", "--out", type=Path, required=True, help="output folder (created if missing)")
+    n.add_argument("--mf", type=int, default=1, choices=[1, 2, 4],
+                   help="sky subdivision: 1 Tregenza's 145 patches, 2 or 4 Reinhart's 577 or 2305")
+    n.add_argument("--threshold", type=float, default=300.0, help="daylight autonomy threshold, lux")
+    n.add_argument("--sky-rays", type=int, default=256, help="sky rays per element")
+    n.add_argument("--point-rays", type=int, default=1024, help="sky rays per sensor point")
+    n.add_argument("--preset", choices=PRESETS, help="solver preset (default: the scene's, else balanced)")
+    n.add_argument("--rays", type=int, help="gather rays per sensor point (and per element for raycast)")
+    n.add_argument("--no-cache", action="store_true", help="neither read nor write the form-factor cache")
+    n.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    n.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     e = sub.add_parser("export", help="write a solution's lit mesh to .vtp/.vtk/.vtu/.glb/.ply/.html",
                        description="The lit mesh for other tools, by the suffix of -o.")
@@ -191,6 +209,38 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_annual(args) -> int:
+    from radiosity.daylight.annual import annual, write_annual
+    from radiosity.daylight.weather import read_weather
+    from radiosity.errors import InputError
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene.load import load_scene
+
+    scene = load_scene(args.scene, require_light=False)
+    if not scene.grids:
+        raise InputError(args.scene, "grids", "the annual metrics need at least one [[grids]] entry")
+    for name in ("threshold", "sky_rays", "point_rays"):
+        if getattr(args, name) <= 0:
+            raise InputError(args.scene, None, f"--{name.replace('_', '-')} must be positive")
+    weather = read_weather(args.weather)
+    settings = scene_settings(scene, preset=args.preset, rays=args.rays)
+    log = _log(args)
+    t0 = time.perf_counter()
+    _, grids, summary = annual(scene, weather, mf=args.mf, settings=settings, threshold=args.threshold,
+                               element_rays=args.sky_rays, point_rays=args.point_rays, log=log,
+                               use_cache=not args.no_cache)
+    summary["timings"]["total"] = time.perf_counter() - t0
+    report = write_annual(args.out, scene, weather, grids, summary, threshold=args.threshold)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    elif log:
+        for name, st in report["grids"].items():
+            log(f"{name}: sDA {st['sDA']:.1f} %, ASE {st['ASE']:.1f} %, DA_avg {st['DA_avg']:.1f} %, "
+                f"{st['points']} points")
+        log(f"wrote {args.out}/report.json and {args.out}/annual/")
+    return 0
+
+
 def cmd_batch(args) -> int:
     from radiosity.batch import run_batch
 
@@ -291,7 +341,7 @@ def _check_out(args):
     from radiosity.errors import InputError
 
     out = getattr(args, "out", None)
-    if out is not None and args.command in ("solve", "analyze", "batch", "render", "view") \
+    if out is not None and args.command in ("solve", "analyze", "batch", "render", "view", "annual") \
             and out.exists() and not out.is_dir():
         raise InputError(out, None, "the output folder exists and is a file")
 
@@ -303,7 +353,8 @@ def main(argv=None) -> int:
     try:
         _check_out(args)
         return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
-                "render": cmd_render, "view": cmd_view, "export": cmd_export}[args.command](args)
+                "render": cmd_render, "view": cmd_view, "export": cmd_export,
+                "annual": cmd_annual}[args.command](args)
     except InputError as exc:
         print(f"radiosity: error: {exc.one_line()}", file=sys.stderr)
         return 2

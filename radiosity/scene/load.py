@@ -125,8 +125,9 @@ def _points(table: Table, name, value) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
-def load_scene(path) -> Scene:
-    """Read and validate a scene file. Raises `InputError` for every problem with the input."""
+def load_scene(path, *, require_light: bool = True) -> Scene:
+    """Read and validate a scene file. Raises `InputError` for every problem with the input.
+    require_light False: a scene lit only by daylight (`radiosity annual`) needs no luminaire."""
     path = Path(path)
     if not path.is_file():
         raise InputError(path, None, "scene file not found")
@@ -158,7 +159,7 @@ def load_scene(path) -> Scene:
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
-    if not emitting and not luminaires:
+    if require_light and not emitting and not luminaires:
         raise InputError(path, "surfaces", "nothing emits light: no luminaires and no surface with an emitting material")
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,

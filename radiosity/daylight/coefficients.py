@@ -1,0 +1,384 @@
+"""Daylight coefficients: per sky patch, the illuminance it gives every sensor point, direct and
+by way of the room's surfaces, so that an hour's illuminance is one matrix product with the
+hour's patch luminances (Tregenza and Waters 1983; the radiosity form of Radiance's two-phase
+method).
+
+The steps, for a sky split into n patches (`radiosity.daylight.patches`) plus the ground:
+
+1. First shot. From every element, ``rays`` stratified cosine-weighted rays from random points
+   on it; a ray that leaves the scene (through a gap, or through panes with their Fresnel slab
+   transmittance, `radiosity.transport.specular.transmission`) lands in the patch its
+   direction falls in, or on the ground below the horizon. With a patch of unit luminance,
+   the element's irradiance is pi / rays times the transmittance summed over its rays into
+   that patch: D (ne, n + 1) lux per cd/m2.
+2. One radiosity solve per patch, all at once: the patch system (I - rho K) B = rho D_patch of
+   `radiosity.pipeline` (same mesh, same cached form factors, mirrors' primed unknowns) has one
+   right-hand side per patch. Up to `DENSE_LIMIT` patches it is factored once (LU, per colour
+   channel); beyond, `radiosity.transport.solve.solve_patches` runs on three columns at a time.
+   Element irradiance H = F B + D, reflected radiosity rho H, per channel.
+3. At each sensor point: the direct part by the same sky rays as the elements' (the sky
+   component and the externally reflected one, from the ground), and the interreflected part
+   through a gather operator G (k, ne), built once: the stratified cosine-weighted gather of
+   `radiosity.results.grids.gather_indirect` as a matrix (its hits, through mirrors and panes
+   by ray trees, are the same for every patch), so the indirect coefficients are G rho H.
+
+The result keeps, per grid, ``direct`` and ``indirect`` (k, n + 1) in lux per cd/m2 of the
+patch (luminous: the channels combined with LUMINOUS); the annual loop
+(`radiosity.daylight.annual`) applies the sun's own shadow rays for its direct part and its
+nearest patches for the interreflected part.
+
+Frames: patches live in a local frame (x east, y north, z up); `local_to_scene` turns it into
+the scene's (``up`` and ``north``, degrees from the scene's +y axis to north, clockwise seen
+from above, as `[site] north` defines it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from raytrace.optics.colour import LUMINOUS
+
+#: patch systems up to this many patches are LU-factored once; larger ones are iterated
+DENSE_LIMIT = 4000
+#: rays traced per batch
+RAY_BATCH = 1 << 20
+
+
+def local_to_scene(up, north: float = 0.0) -> np.ndarray:
+    """(3, 3) R with columns east, north, up in scene coordinates: scene = R @ local.
+
+    north : degrees from the scene's +y axis (its part across ``up``) to north, clockwise seen
+    from above; a scene whose up is +y (or -y) takes -z as that axis (glTF's forward)."""
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    ref = np.array([0.0, 1.0, 0.0]) if abs(u[1]) < 0.99 else np.array([0.0, 0.0, -1.0])
+    y = ref - (ref @ u) * u
+    y /= np.linalg.norm(y)
+    t = math.radians(north)
+    n = y * math.cos(t) - np.cross(u, y) * math.sin(t)
+    e = np.cross(n, u)
+    return np.stack([e, n, u], axis=1)
+
+
+@dataclass
+class DaylightCoefficients:
+    """Per grid: points (k, 3) m, normals (k, 3), ``direct`` and ``indirect`` (k, n + 1) lux per
+    cd/m2 (columns: the sky patches, then the ground); ``frame`` (3, 3) local (E, N, up) to
+    scene; ``element`` (ne, n + 1) the elements' total (first shot + interreflected) luminous
+    irradiance per cd/m2, for inspection; ``stats`` counts and timings; ``rays`` the mesh's
+    SceneRays (the sun's shadow rays use it)."""
+
+    patches: object
+    frame: np.ndarray
+    names: list
+    points: list
+    normals: list
+    direct: list
+    indirect: list
+    shape: list = field(default_factory=list)
+    element: np.ndarray | None = None
+    stats: dict = field(default_factory=dict)
+    rays: object = None  # radiosity.results.grids.SceneRays over the mesh, for the sun's rays
+
+    def illuminance(self, g: int, sky, sun_patches=None) -> np.ndarray:
+        """(h, k) lux at grid ``g`` for hourly luminances ``sky`` (h, n + 1) cd/m2 (patches and
+        ground), plus ``sun_patches`` (h, n + 1) the sun spread over its nearest patches, which
+        only the interreflected part takes (the sun's direct part is traced on its own)."""
+        out = sky @ (self.direct[g] + self.indirect[g]).T
+        if sun_patches is not None:
+            out += sun_patches @ self.indirect[g].T
+        return out
+
+
+def sky_columns(dirs, frame, patches) -> np.ndarray:
+    """(m,) column of each unit scene direction (m, 3): its patch, or n for the ground."""
+    local = dirs @ frame  # scene -> local: R^T d, as rows
+    idx = patches.index(local)
+    return np.where(idx >= 0, idx, patches.n)
+
+
+def _cosine_dirs(normals, m, side, rng):
+    """(len(normals) * side^2, 3) stratified cosine-weighted directions about each normal."""
+    from raytrace.optics.frame import frame_from_normal
+    from raytrace.sampling import cosine_hemisphere
+
+    n = side * side
+    cells = np.arange(n)
+    u1 = ((cells % side)[None] + rng.random((m, n))) / side
+    u2 = ((cells // side)[None] + rng.random((m, n))) / side
+    local = cosine_hemisphere(u1.ravel(), u2.ravel()).reshape(m, n, 3)
+    t, b = frame_from_normal(normals)
+    d = local[..., 0:1] * t[:, None] + local[..., 1:2] * b[:, None] + local[..., 2:3] * normals[:, None]
+    return d.reshape(-1, 3)
+
+
+def sky_transmittance(rays, origins, dirs) -> np.ndarray:
+    """(m,) fraction of each ray (unit dirs) that leaves the scene: 1 in the open, the panes'
+    Fresnel transmittance through glass, 0 where something opaque (or a mirror) is in the way."""
+    vis = rays.visibility()
+    if vis is not None:
+        return vis(origins, dirs, np.full(len(origins), np.inf))
+    hits = rays.engine.intersect(origins, dirs)
+    return (~hits.hit).astype(np.float64)
+
+
+def sky_coefficients(owner_points, owner_normals, rays, patches, frame, n_rays, rng,
+                     *, owner_of=None, n_owners=None) -> np.ndarray:
+    """(n_owners, n + 1) first-shot irradiance, lux per cd/m2 of each patch (and the ground),
+    estimated by stratified cosine-weighted rays: pi / rays times the transmittance of the
+    rays that leave the scene into each patch.
+
+    owner_points : callable (i0, i1, per, rng) -> (count, per, 3) ray origins for owners
+        i0..i1 (points on the elements, or the sensor points repeated); owner_normals (n_owners, 3).
+    """
+    n_owners = len(owner_normals) if n_owners is None else n_owners
+    side = max(1, int(math.isqrt(n_rays)))
+    per = side * side
+    ncol = patches.n + 1
+    out = np.zeros((n_owners, ncol))
+    step = max(1, RAY_BATCH // per)
+    for i0 in range(0, n_owners, step):
+        i1 = min(n_owners, i0 + step)
+        nn = owner_normals[i0:i1]
+        pts = owner_points(i0, i1, per, rng)  # (m, per, 3)
+        dirs = _cosine_dirs(nn, i1 - i0, side, rng)
+        origins = (pts + rays.offset * nn[:, None, :]).reshape(-1, 3)
+        T = sky_transmittance(rays, origins, dirs)
+        col = sky_columns(dirs, frame, patches)
+        owner = np.repeat(np.arange(i1 - i0), per)
+        keep = T > 0
+        acc = np.bincount(owner[keep] * ncol + col[keep], weights=T[keep], minlength=(i1 - i0) * ncol)
+        out[i0:i1] = acc.reshape(i1 - i0, ncol) * (math.pi / per)
+    return out
+
+
+def element_sampler(sol):
+    """owner_points for the elements of a Solution-like mesh: uniform random points on each
+    element (its fan triangles, picked in proportion to their areas)."""
+    from raytrace.sampling import sample_triangle
+
+    c = sol.elem_corners
+    v = sol.vertices
+    quad = c[:, 3] >= 0
+    a0, b0, c0 = v[c[:, 0]], v[c[:, 1]], v[c[:, 2]]
+    d0 = v[np.where(quad, c[:, 3], c[:, 2])]
+    area1 = 0.5 * np.linalg.norm(np.cross(b0 - a0, c0 - a0), axis=1)
+    area2 = np.where(quad, 0.5 * np.linalg.norm(np.cross(c0 - a0, d0 - a0), axis=1), 0.0)
+    frac2 = area2 / np.maximum(area1 + area2, 1e-300)
+
+    def sample(i0, i1, per, rng):
+        m = i1 - i0
+        second = rng.random((m, per)) < frac2[i0:i1, None]
+        p0 = np.repeat(a0[i0:i1], per, axis=0)
+        p1 = np.where(second.reshape(-1, 1), np.repeat(c0[i0:i1], per, axis=0), np.repeat(b0[i0:i1], per, axis=0))
+        p2 = np.where(second.reshape(-1, 1), np.repeat(d0[i0:i1], per, axis=0), np.repeat(c0[i0:i1], per, axis=0))
+        u = rng.random((2, m * per))
+        return sample_triangle(p0, p1, p2, u[0], u[1]).reshape(m, per, 3)
+
+    return sample
+
+
+def point_sampler(points):
+    """owner_points for sensor points: each point repeated."""
+
+    def sample(i0, i1, per, rng):
+        return np.repeat(points[i0:i1, None, :], per, axis=1)
+
+    return sample
+
+
+def gather_operator(points, normals, rays, n_rays, *, seed=0, specular_depth=4, specular_threshold=1e-3):
+    """G (k, ne) scipy CSR float64: the indirect irradiance at sensor points is G (B - E), the
+    stratified cosine-weighted gather of `radiosity.results.grids.gather_indirect` (through
+    mirrors and panes by ray trees) kept as the weights of the elements its rays land on."""
+    from scipy.sparse import coo_matrix
+
+    k = len(points)
+    ne = len(rays.normals)
+    side = max(1, int(math.isqrt(n_rays)))
+    n = side * side
+    rng = np.random.default_rng(seed)
+    rows, cols, vals = [], [], []
+    step = max(1, RAY_BATCH // n)
+    for s in range(0, k, step):
+        p, nn = points[s:s + step], normals[s:s + step]
+        m = len(p)
+        dirs = _cosine_dirs(nn, m, side, rng)
+        origins = np.repeat(p + rays.offset * nn, n, axis=0)
+        if rays.spec is not None:
+            from radiosity.transport.specular import trace_tree
+
+            owner = np.repeat(np.arange(m), n)
+            r, e, w, _ = trace_tree(rays.engine, rays.tri_elem, rays.normals, rays.spec, origins, dirs,
+                                    owner, 1.0 / n, rays.offset, specular_depth, specular_threshold,
+                                    deposit="radiance")
+        else:
+            hits = rays.engine.intersect(origins, dirs)
+            ok = hits.hit & ~hits.backface
+            r = np.repeat(np.arange(m), n)[ok]
+            e = rays.tri_elem[hits.triangle[ok]]
+            w = np.full(len(r), 1.0 / n)
+        rows.append(r + s)
+        cols.append(e)
+        vals.append(w)
+    G = coo_matrix((np.concatenate(vals) if vals else np.zeros(0),
+                    (np.concatenate(rows) if rows else np.zeros(0, int),
+                     np.concatenate(cols) if cols else np.zeros(0, int))), shape=(k, ne))
+    return G.tocsr()
+
+
+def solve_columns(mesh, ff, rho_m, spec, D, *, tolerance=1e-6, max_sweeps=10_000):
+    """Reflected element radiosity (3, ne, m) lm/m2 and irradiance (3, ne, m) lux for m
+    right-hand sides: D (ne, m) the elements' first-shot irradiance (lux), white light.
+
+    The pipeline's patch system (`radiosity.pipeline._solve_system` with luminaires' light
+    replaced by each column): first shot reflected on each patch, (I - rho K) B = rho D_patch,
+    H = F B + D, reflected radiosity rho_e H; hidden elements take no part."""
+    from radiosity.transport.solve import patch_matrix, solve_patches
+
+    visible = ~ff.hidden
+    K = patch_matrix(ff.matrix, mesh.elem_patch, mesh.elem_area, visible, mesh.n_patches)
+    w = mesh.elem_area * visible
+    wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
+    rho_p = rho_m[mesh.patch_material]
+    if spec is not None:
+        from radiosity.transport.specular import primed_system
+
+        rho_p, _ = primed_system(rho_p, np.zeros_like(rho_p), spec)
+    from scipy.sparse import csr_matrix
+
+    Pm = csr_matrix((w / np.maximum(wsum[mesh.elem_patch], 1e-300), (mesh.elem_patch, np.arange(mesh.n_elements))),
+                    shape=(mesh.n_patches, mesh.n_elements))
+    first = np.asarray(Pm @ D)  # (np, m) patch means of the first shot
+    rho_e = rho_m[mesh.elem_material]
+    m = D.shape[1]
+    H = np.empty((3, mesh.n_elements, m))
+    area = mesh.patch_area * (wsum > 0)
+    dense = mesh.n_patches <= DENSE_LIMIT
+    if dense:
+        from scipy.linalg import lu_factor, lu_solve
+
+        Kd = K.toarray()
+    for c in range(3):
+        E = rho_p[:, c:c + 1] * first
+        if dense:
+            A = -rho_p[:, c:c + 1] * Kd
+            A[np.diag_indices_from(A)] += 1.0
+            B = lu_solve(lu_factor(A, check_finite=False), E, check_finite=False)
+        else:
+            B = np.empty_like(E)
+            rho3 = np.repeat(rho_p[:, c:c + 1], 3, axis=1)
+            for j in range(0, m, 3):
+                cols = E[:, j:j + 3]
+                pad = np.zeros((len(E), 3))
+                pad[:, :cols.shape[1]] = cols
+                res = solve_patches(K, rho3, pad, area, tolerance=tolerance, max_sweeps=max_sweeps)
+                B[:, j:j + 3] = res.B[:, :cols.shape[1]]
+        Hc = np.asarray(ff.matrix @ B) + D
+        Hc[~visible] = 0.0
+        H[c] = Hc
+    return rho_e.T[:, :, None] * H, H
+
+
+def daylight_coefficients(scene, patches, settings=None, *, frame=None, element_rays=256,
+                          point_rays=1024, gather_rays=None, seed=0, use_cache=True, log=None,
+                          backend=None) -> DaylightCoefficients:
+    """Daylight coefficients of every ``[[grids]]`` entry of ``scene`` (see the module doc).
+
+    patches : radiosity.daylight.patches.SkyPatches; frame : (3, 3) local-to-scene rotation
+    (default: `local_to_scene(scene.up, north)` with `[site] north` where the scene has one);
+    element_rays, point_rays : sky rays per element and per sensor point; gather_rays : the
+    points' gather rays (default: settings.rays).
+    """
+    from radiosity.formfactors import cache as ff_cache
+    from radiosity.formfactors import choose_backend, compute_form_factors, probe_renderer
+    from radiosity.mesh.build import build_mesh
+    from radiosity.pipeline import scene_settings
+    from radiosity.results.grids import SceneRays, grid_points
+    from radiosity.results.solution import Solution
+    from radiosity.transport.specular import has_specular, specular_patches
+    from raytrace.optics.bsdf import effective_reflectance
+
+    say = log or (lambda msg: None)
+    t = {}
+    settings = settings or scene_settings(scene)
+    frame = local_to_scene(scene.up, float(getattr(scene.site, "north", 0.0) or 0.0)) if frame is None else frame
+    t0 = time.perf_counter()
+    mesh = build_mesh(scene, settings.max_patch_area, settings.max_element_area)
+    t["meshing"] = time.perf_counter() - t0
+    say(f"meshed: {mesh.n_patches} patches, {mesh.n_elements} elements")
+
+    t0 = time.perf_counter()
+    backend = backend or settings.backend
+    if backend == "auto":
+        backend = choose_backend(probe_renderer()[0])
+    spec = specular_patches(scene.materials, mesh.patch_material) if has_specular(scene.materials) else None
+    key = ff_cache.cache_key(mesh, backend, settings, spec)
+    ff = ff_cache.load(key, None) if use_cache else None
+    cached = ff is not None
+    if ff is None:
+        ff = compute_form_factors(mesh, settings, backend=backend, specular=spec)
+        if use_cache:
+            ff_cache.store(key, ff, None)
+    t["form_factors"] = time.perf_counter() - t0
+    say(f"form factors: {ff.backend} ({'cached' if cached else ff.renderer})")
+
+    mats = scene.materials
+    rho_m = np.array([effective_reflectance(m.reflectance, m.specular, m.roughness, m.transmittance) for m in mats])
+    ne = mesh.n_elements
+    zeros = np.zeros((ne, 3))
+    sol = Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=zeros,
+                   irradiance=zeros, direct=zeros, reflectance=rho_m[mesh.elem_material],
+                   emittance=zeros, area=mesh.elem_area, normal=mesh.elem_normal,
+                   centroid=mesh.elem_centroid, surface_id=mesh.elem_surface,
+                   material_id=mesh.elem_material, patch_id=mesh.elem_patch, hidden=ff.hidden)
+    espec = specular_patches(mats, mesh.elem_material) if spec is not None else None
+    rays = SceneRays(sol, espec)
+    rng = np.random.default_rng(seed)
+
+    t0 = time.perf_counter()
+    D = sky_coefficients(element_sampler(sol), mesh.elem_normal, rays, patches, frame, element_rays, rng)
+    D[ff.hidden] = 0.0
+    if espec is not None:
+        from radiosity.transport.specular import PANE
+
+        D[espec.kind == PANE] = 0.0  # a pane has no diffuse surface to receive light
+    t["element_sky_rays"] = time.perf_counter() - t0
+    say(f"sky rays: {element_rays} per element into {patches.n} patches and the ground")
+
+    t0 = time.perf_counter()
+    refl, H = solve_columns(mesh, ff, rho_m, spec, D, tolerance=min(settings.tolerance, 1e-5))
+    t["solve"] = time.perf_counter() - t0
+    say(f"solved {D.shape[1]} right-hand sides ({'LU' if mesh.n_patches <= DENSE_LIMIT else 'iterated'})")
+
+    t0 = time.perf_counter()
+    depth, threshold = int(settings.specular_depth), float(settings.specular_threshold)
+    names, pts_l, nrm_l, dir_l, ind_l, shapes = [], [], [], [], [], []
+    for grid in scene.grids:
+        pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays, scene.path)
+        normals = np.tile(normal, (len(pts), 1))
+        direct = sky_coefficients(point_sampler(pts), normals, rays, patches, frame, point_rays, rng)
+        G = gather_operator(pts, normals, rays, gather_rays or settings.rays, seed=seed + 1,
+                            specular_depth=depth, specular_threshold=threshold)
+        indirect = sum(LUMINOUS[c] * np.asarray(G @ refl[c]) for c in range(3))
+        names.append(grid.name)
+        pts_l.append(pts)
+        nrm_l.append(normals)
+        dir_l.append(direct)
+        ind_l.append(indirect)
+        shapes.append((shape, index, axes))
+    t["grids"] = time.perf_counter() - t0
+    element = np.tensordot(LUMINOUS, H, axes=1)
+    stats = {"patches": mesh.n_patches, "elements": ne, "sky_patches": patches.n, "mf": patches.mf,
+             "element_rays": element_rays, "point_rays": point_rays,
+             "gather_rays": int(gather_rays or settings.rays),
+             "form_factors": {"backend": ff.backend, "cached": cached},
+             "solver": "LU" if mesh.n_patches <= DENSE_LIMIT else "gauss-seidel",
+             "timings": t}
+    return DaylightCoefficients(patches=patches, frame=frame, names=names, points=pts_l,
+                                normals=nrm_l, direct=dir_l, indirect=ind_l, shape=shapes,
+                                element=element, stats=stats, rays=rays)
