@@ -44,6 +44,15 @@ SUN_PATCHES = 3
 HOUR_BATCH = 256
 
 
+def patch_luminances(sky, patches, frame, *, ground_luminance=0.0, samples=PATCH_SAMPLES) -> np.ndarray:
+    """(n + 1,) cd/m2: any sky object's ``luminance(dirs (m, 3) scene frame)`` averaged over each
+    patch (the patches' equal-solid-angle cells), then the ground's luminance: the vector a
+    single sky's hour multiplies the daylight coefficients with."""
+    cells = patches.samples(samples)
+    L = sky.luminance(cells.reshape(-1, 3) @ frame.T).reshape(patches.n, -1).mean(axis=1)
+    return np.append(L, ground_luminance)
+
+
 def hourly_sky(weather, patches, hours, *, ground_reflectance=0.2, samples=PATCH_SAMPLES):
     """Per selected hour: (sky (h, n + 1) cd/m2 patch and ground luminances, sun (h, 3) local
     unit vectors toward the sun, sun_lux (h,) direct normal illuminance where the sun is up,

@@ -68,7 +68,7 @@ class Weather:
     @property
     def day_of_year(self) -> np.ndarray:
         """(h,) 1..365 in the reference year."""
-        return self._dates().dt.dayofyear.to_numpy()
+        return self._dates().dt.day_of_year.to_numpy()
 
     def midpoints(self):
         """pandas DatetimeIndex (UTC) of each hour's middle."""
