@@ -41,7 +41,6 @@ ASE_HOURS = 250
 PATCH_SAMPLES = 3
 #: sun patches shared among this many nearest patches
 SUN_PATCHES = 3
-HOUR_BATCH = 256
 
 
 def patch_luminances(sky, patches, frame, *, ground_luminance=0.0, samples=PATCH_SAMPLES) -> np.ndarray:
@@ -68,14 +67,13 @@ def hourly_sky(weather, patches, hours, *, ground_reflectance=0.2, samples=PATCH
     sky = np.zeros((h, n + 1))
     cells = patches.samples(samples).reshape(-1, 3)  # (n * s^2, 3)
     per = samples * samples
-    lit = dhi_lux > 0
-    idx = np.nonzero(lit)[0]
-    for s in range(0, len(idx), HOUR_BATCH):
-        b = idx[s:s + HOUR_BATCH]
-        coef, _, _ = perez.sky_parameters(sun_all[b], dni[b], dhi[b], doy[b])
-        norm = perez.normalisation(coef, sun_all[b])
-        lv = perez.relative_luminance(coef, cells[:, 2], sun_all[b] @ cells.T)  # (hb, n s^2)
-        sky[b, :n] = (lv.reshape(len(b), n, per).mean(axis=2)) * (dhi_lux[b] / norm)[:, None]
+    group = np.repeat(np.arange(n), per)
+    lit = np.nonzero(dhi_lux > 0)[0]
+    if len(lit):
+        coef, _, _ = perez.sky_parameters(sun_all[lit], dni[lit], dhi[lit], doy[lit])
+        norm = perez.normalisation(coef, sun_all[lit])
+        mean = perez.grouped_luminance(coef, cells, sun_all[lit], np.full(len(cells), 1.0 / per), group, n)
+        sky[lit, :n] = mean * (dhi_lux[lit] / norm)[:, None]
     up = sun_all[:, 2] > 0
     sun_lux = np.where(up, dni_lux, 0.0)
     sky[:, n] = ground_reflectance * (dhi_lux + sun_lux * np.clip(sun_all[:, 2], 0, None)) / math.pi

@@ -31,6 +31,7 @@ vector toward the sun; the vectorised functions below work on cosines, for many 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 #: clearness bins' lower edges (the last bin runs to `CLEARNESS_MAX`)
 CLEARNESS_EDGES = np.array([1.0, 1.065, 1.230, 1.500, 1.950, 2.800, 4.500, 6.200])
@@ -39,7 +40,7 @@ BRIGHTNESS_MIN, BRIGHTNESS_MAX = 0.01, 0.6
 #: W/m2, the solar constant of the brightness index
 SOLAR_CONSTANT = 1367.0
 #: (n_mu, n_phi) of the normalisation rule over the hemisphere
-NORMALISATION_NODES = (48, 96)
+NORMALISATION_NODES = (32, 64)
 
 # (8 clearness bins, 5 coefficients a..e, 4 terms x1..x4): Perez et al. 1993, table 1
 _TABLE = np.array([
@@ -133,15 +134,34 @@ def _hemisphere_rule():
     return dirs, weights
 
 
+@njit(cache=True)
+def _grouped_kernel(coef, dirs, sun, weight, group, out):  # pragma: no cover - compiled
+    for h in range(coef.shape[0]):
+        a, b, c, d, e = coef[h, 0], coef[h, 1], coef[h, 2], coef[h, 3], coef[h, 4]
+        for i in range(dirs.shape[0]):
+            cz = max(dirs[i, 2], 0.01)
+            cg = dirs[i, 0] * sun[h, 0] + dirs[i, 1] * sun[h, 1] + dirs[i, 2] * sun[h, 2]
+            cg = min(max(cg, -1.0), 1.0)
+            lv = (1.0 + a * np.exp(b / cz)) * (1.0 + c * np.exp(d * np.arccos(cg)) + e * cg * cg)
+            out[h, group[i]] += weight[i] * lv
+
+
+def grouped_luminance(coef, dirs, sun_up, weight, group, n_groups) -> np.ndarray:
+    """(h, n_groups) sums of weight * lv over directions (m, 3) (z-up frame) by ``group`` (m,)
+    int: for many hours at once (coef (h, 5), sun_up (h, 3)), the same law as
+    `relative_luminance` compiled (numba), without (h, m) temporaries."""
+    out = np.zeros((len(coef), int(n_groups)))
+    _grouped_kernel(np.ascontiguousarray(coef, dtype=np.float64), np.ascontiguousarray(dirs, dtype=np.float64),
+                    np.ascontiguousarray(sun_up, dtype=np.float64), np.ascontiguousarray(weight, dtype=np.float64),
+                    np.ascontiguousarray(group, dtype=np.int64), out)
+    return out
+
+
 def normalisation(coef, sun_up) -> np.ndarray:
     """(h,) integral of lv cos(zeta) d omega over the upper hemisphere, sr; coef (h, 5),
     sun_up (h, 3) unit vectors toward the sun in a z-up frame."""
     dirs, w = _hemisphere_rule()
-    out = np.empty(len(coef))
-    for s in range(0, len(coef), 256):
-        cg = sun_up[s:s + 256] @ dirs.T
-        out[s:s + 256] = relative_luminance(coef[s:s + 256], dirs[:, 2], cg) @ w
-    return out
+    return grouped_luminance(coef, dirs, sun_up, w, np.zeros(len(w), dtype=np.int64), 1)[:, 0]
 
 
 def zenith_of(sun_up) -> np.ndarray:

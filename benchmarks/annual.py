@@ -1,0 +1,156 @@
+"""Annual daylight: our daylight coefficients against Radiance's (rcontrib + gendaymtx +
+dctimestep, from pyradiance's binaries) on the same room and weather file.
+
+Room: 6 x 4 x 3 m, a 4 x 1.5 m unglazed opening in the south facade (a gap in the wall), floor
+0.2, walls 0.5, ceiling 0.7, a work plane at 0.8 m (0.5 m spacing, 0.5 m margin); weather:
+sample_rooms/weather/greensboro_nc_723170_tmy3.epw.gz (Greensboro NC, TMY3). Both sides use
+Tregenza's 145 patches and the ground (gendaymtx -m 1; reinhart.cal bins, the ground first), the same occupied
+hours (8:00-18:00), and lux = 179 x Radiance's W/m2.
+
+Printed: time of each side (ours: mesh, form factors, coefficients, sky matrix, sun rays and
+metrics; Radiance's: rcontrib, gendaymtx, dctimestep), and the error of our hourly sky-only
+illuminance (gendaymtx -s, our sun switched off) and of the metrics against Radiance's, which
+(with -ab 6 -ad 8192 -lw 1e-5) serves as the reference. Radiance's two-phase sun is smeared
+over its patches; ours is traced (direct) and smeared over 3 patches (interreflected): the
+full-sky DA differs also for that reason.
+
+    python benchmarks/annual.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import machine_line, table  # noqa: E402
+from _radiance_scene import EFFICACY, radiance_env, write_scene  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+WEATHER = ROOT / "sample_rooms" / "weather" / "greensboro_nc_723170_tmy3.epw.gz"
+
+
+def room_text(spacing=0.5) -> str:
+    W, L, H = 6.0, 4.0, 3.0
+    x0, x1, z0, z1 = 1.0, 5.0, 0.9, 2.4
+
+    def poly(p, m):
+        return f'[[surfaces]]\npolygon = {p}\nmaterial = "{m}"\n'
+
+    s = ('[scene]\nname = "south_office"\n[materials.floor]\nreflectance = 0.2\n'
+         '[materials.wall]\nreflectance = 0.5\n[materials.ceiling]\nreflectance = 0.7\n')
+    s += poly([[0, 0, 0], [W, 0, 0], [W, L, 0], [0, L, 0]], "floor")
+    s += poly([[0, 0, H], [0, L, H], [W, L, H], [W, 0, H]], "ceiling")
+    s += poly([[W, 0, 0], [W, 0, H], [W, L, H], [W, L, 0]], "wall")
+    s += poly([[W, L, 0], [W, L, H], [0, L, H], [0, L, 0]], "wall")
+    s += poly([[0, L, 0], [0, L, H], [0, 0, H], [0, 0, 0]], "wall")
+    # south wall (y = 0, facing +y) around the opening
+    def south(a, b, c, d):
+        return poly([[a, 0, c], [a, 0, d], [b, 0, d], [b, 0, c]], "wall")
+    s += south(0, W, 0, z0) + south(0, W, z1, H) + south(0, x0, z0, z1) + south(x1, W, z0, z1)
+    s += f'[[grids]]\nname = "work"\nheight = 0.8\nspacing = {spacing}\nmargin = 0.5\n[solve]\npreset = "draft"\n'
+    return s
+
+
+def radiance_annual(scene, points, normals, epw_plain, folder, env, args):
+    """(E (hours, k) lux with sun, E_sky (hours, k) lux sky only, seconds by step)."""
+    from raytrace.optics.colour import LUMINOUS
+
+    folder = Path(folder)
+    write_scene(scene, folder, env, name="room")
+    (folder / "skyglow.rad").write_text("void glow skyglow\n0\n0\n4 1 1 1 0\n\n"
+                                        "skyglow source skydome\n0\n0\n4 0 0 1 360\n")
+    with open(folder / "dc.oct", "wb") as f:
+        subprocess.run(["oconv", "room.rad", "skyglow.rad"], cwd=folder, env=env, check=True, stdout=f)
+    t = {}
+    pts = "\n".join(f"{p[0]} {p[1]} {p[2]} {n[0]} {n[1]} {n[2]}" for p, n in zip(points, normals)) + "\n"
+    t0 = time.perf_counter()
+    dc = subprocess.run(["rcontrib", "-I+", "-h", "-fa", *args, "-e", "MF:1", "-f", "reinhart.cal", "-b", "rbin",
+                         "-bn", "Nrbins", "-m", "skyglow", "dc.oct"], cwd=folder, env=env, input=pts.encode(),
+                        capture_output=True, check=True)
+    t["rcontrib"] = time.perf_counter() - t0
+    (folder / "dc.mtx").write_bytes(b"#?RADIANCE\nNROWS=%d\nNCOLS=146\nNCOMP=3\nFORMAT=ascii\n\n" % len(points)
+                                    + dc.stdout)
+    subprocess.run(["epw2wea", str(epw_plain), "w.wea"], cwd=folder, env=env, check=True, capture_output=True)
+    out = {}
+    for tag, extra in (("all", []), ("sky", ["-s"])):
+        t0 = time.perf_counter()
+        with open(folder / f"{tag}.smx", "wb") as f:
+            subprocess.run(["gendaymtx", "-m", "1", *extra, "w.wea"], cwd=folder, env=env, check=True, stdout=f,
+                           stderr=subprocess.PIPE)
+        t[f"gendaymtx {tag}"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = subprocess.run(["dctimestep", "-h", "-oa", "dc.mtx", f"{tag}.smx"], cwd=folder, env=env,
+                             check=True, capture_output=True)
+        t[f"dctimestep {tag}"] = time.perf_counter() - t0
+        v = np.array(res.stdout.split(), dtype=np.float64).reshape(len(points), -1, 3)
+        out[tag] = (EFFICACY * v @ LUMINOUS).T  # (8760, k)
+    return out["all"], out["sky"], t
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="coarser Radiance settings and fewer rays")
+    a = ap.parse_args(argv)
+    from radiosity.daylight import annual as ann
+    from radiosity.daylight.weather import read_weather
+    from radiosity.scene.load import load_scene
+
+    print(machine_line())
+    env = radiance_env()
+    with tempfile.TemporaryDirectory(prefix="radiosity-annual-") as tmp:
+        tmp = Path(tmp)
+        path = tmp / "room.toml"
+        path.write_text(room_text())
+        scene = load_scene(path, require_light=False)
+        weather = read_weather(WEATHER)
+        hours = np.nonzero(weather.occupied(*ann.OCCUPIED))[0]
+        rows = []
+        for er, pr in ((64, 1024), (256, 4096)) if not a.quick else ((64, 1024),):
+            t0 = time.perf_counter()
+            dc, grids, summary = ann.annual(scene, weather, element_rays=er, point_rays=pr, use_cache=False)
+            ours_s = time.perf_counter() - t0
+            sky, sun_local, sun_lux, sun_patches = ann.hourly_sky(weather, dc.patches, hours)
+            E_sky = dc.illuminance(0, sky)
+            E_all = E_sky + dc.illuminance(0, 0 * sky, sun_patches) + ann.sun_direct(
+                dc.points[0], dc.normals[0], dc.rays, dc.frame, sun_local, sun_lux)
+            rows.append((f"ours {er}/{pr} rays", ours_s, E_sky, E_all, grids[0]))
+        pts, nrm = dc.points[0], dc.normals[0]
+        epw = tmp / "w.epw"
+        epw.write_bytes(gzip.decompress(WEATHER.read_bytes()))
+        args = ["-ab", "4", "-ad", "2048", "-lw", "1e-4"] if a.quick else ["-ab", "6", "-ad", "8192", "-lw", "1e-5"]
+        t0 = time.perf_counter()
+        R_all, R_sky, rt = radiance_annual(scene, pts, nrm, epw, tmp / "rad", env, args)
+        rad_s = time.perf_counter() - t0
+        R_all, R_sky = R_all[hours], R_sky[hours]
+        mr = ann.metrics(R_all, np.zeros_like(R_all))
+        out = []
+        for name, sec, E_sky, E_all, g in rows:
+            rel = E_sky.mean(0) / R_sky.mean(0) - 1
+            mean_err = np.abs(rel)
+            mo = ann.metrics(E_all, np.zeros_like(E_all))
+            out.append([name, f"{sec:.1f}", f"{100 * rel.mean():+.2f} %", f"{100 * mean_err.mean():.2f} %",
+                        f"{100 * mean_err.max():.2f} %",
+                        f"{np.abs(mo['DA'] - mr['DA']).mean():.2f}", f"{mo['sDA']:.1f} / {mr['sDA']:.1f}"])
+        out.append([f"Radiance rcontrib {' '.join(args)}", f"{rad_s:.1f}", "reference", "-", "-", "-",
+                    f"{mr['sDA']:.1f}"])
+        table(["method", "time (s)", "sky-only annual mean: mean err", "mean |err|", "max |err|", "DA mean |diff| (pts)",
+               "sDA ours / Radiance (%)"], out,
+              title=f"Annual daylight, {len(pts)} points, {len(hours)} occupied hours, Tregenza 145 + ground")
+        print("Radiance steps (s): " + ", ".join(f"{k} {v:.1f}" for k, v in rt.items()))
+        print("ours (s): " + ", ".join(f"{k} {v:.1f}" for k, v in summary["timings"].items())
+              + "; coefficients: " + ", ".join(f"{k} {v:.1f}" for k, v in
+                                               summary["coefficients"]["timings"].items()))
+
+
+if __name__ == "__main__":
+    main()
