@@ -62,7 +62,9 @@ def room_text(spacing=0.5) -> str:
 
 
 def radiance_annual(scene, points, normals, epw_plain, folder, env, args):
-    """(E (hours, k) lux with sun, E_sky (hours, k) lux sky only, seconds by step)."""
+    """({"all", "sky": (8760, k) lux with the sun and sky only; "dc": (k, 146) Radiance's
+    daylight coefficients (ground first); "all_smx", "sky_smx": (146, 8760) cd/m2 sky
+    matrices}, seconds by step)."""
     from raytrace.optics.colour import LUMINOUS
 
     folder = Path(folder)
@@ -81,7 +83,7 @@ def radiance_annual(scene, points, normals, epw_plain, folder, env, args):
     (folder / "dc.mtx").write_bytes(b"#?RADIANCE\nNROWS=%d\nNCOLS=146\nNCOMP=3\nFORMAT=ascii\n\n" % len(points)
                                     + dc.stdout)
     subprocess.run(["epw2wea", str(epw_plain), "w.wea"], cwd=folder, env=env, check=True, capture_output=True)
-    out = {}
+    out = {"dc": np.array(dc.stdout.split(), dtype=np.float64).reshape(len(points), -1, 3) @ LUMINOUS}
     for tag, extra in (("all", []), ("sky", ["-s"])):
         t0 = time.perf_counter()
         with open(folder / f"{tag}.smx", "wb") as f:
@@ -94,7 +96,9 @@ def radiance_annual(scene, points, normals, epw_plain, folder, env, args):
         t[f"dctimestep {tag}"] = time.perf_counter() - t0
         v = np.array(res.stdout.split(), dtype=np.float64).reshape(len(points), -1, 3)
         out[tag] = (EFFICACY * v @ LUMINOUS).T  # (8760, k)
-    return out["all"], out["sky"], t
+        text = (folder / f"{tag}.smx").read_text().split("\n\n", 1)[1]
+        out[tag + "_smx"] = EFFICACY * np.array(text.split(), dtype=np.float64).reshape(-1, len(out[tag]), 3) @ LUMINOUS
+    return out, t
 
 
 def main(argv=None):
@@ -129,9 +133,9 @@ def main(argv=None):
         epw.write_bytes(gzip.decompress(WEATHER.read_bytes()))
         args = ["-ab", "4", "-ad", "2048", "-lw", "1e-4"] if a.quick else ["-ab", "6", "-ad", "8192", "-lw", "1e-5"]
         t0 = time.perf_counter()
-        R_all, R_sky, rt = radiance_annual(scene, pts, nrm, epw, tmp / "rad", env, args)
+        rad, rt = radiance_annual(scene, pts, nrm, epw, tmp / "rad", env, args)
         rad_s = time.perf_counter() - t0
-        R_all, R_sky = R_all[hours], R_sky[hours]
+        R_all, R_sky = rad["all"][hours], rad["sky"][hours]
         mr = ann.metrics(R_all, np.zeros_like(R_all))
         out = []
         for name, sec, E_sky, E_all, g in rows:
@@ -146,6 +150,24 @@ def main(argv=None):
         table(["method", "time (s)", "sky-only annual mean: mean err", "mean |err|", "max |err|", "DA mean |diff| (pts)",
                "sDA ours / Radiance (%)"], out,
               title=f"Annual daylight, {len(pts)} points, {len(hours)} occupied hours, Tregenza 145 + ground")
+        # where the difference comes from: the coefficients under a uniform sky and ground
+        # (L = 1 everywhere), and each side's coefficients under the other side's sky matrix
+        ours_dc = np.concatenate([(dc.direct[0] + dc.indirect[0])[:, -1:], (dc.direct[0] + dc.indirect[0])[:, :-1]], 1)
+        sky_o, _, _, _ = ann.hourly_sky(weather, dc.patches, hours)
+        sky_o = np.concatenate([sky_o[:, -1:], sky_o[:, :-1]], 1).T  # ground first, as gendaymtx
+        sky_e, _, _, _ = ann.hourly_sky(weather, dc.patches, hours, from_irradiance=True)
+        sky_e = np.concatenate([sky_e[:, -1:], sky_e[:, :-1]], 1).T
+        sky_r = rad["sky_smx"][:, hours]
+        base = (rad["dc"] @ sky_r).mean(1)
+        table(["comparison (last row of ours)", "mean err", "mean |err|", "max |err|"], [
+            [name, f"{100 * x.mean():+.2f} %", f"{100 * np.abs(x).mean():.2f} %", f"{100 * np.abs(x).max():.2f} %"]
+            for name, x in (("coefficients, uniform sky and ground", ours_dc.sum(1) / rad["dc"].sum(1) - 1),
+                            ("our coefficients x Radiance's sky matrix", (ours_dc @ sky_r).mean(1) / base - 1),
+                            ("Radiance's coefficients x our sky matrix", (rad["dc"] @ sky_o).mean(1) / base - 1),
+                            ("Radiance's coefficients x our sky, lux from W/m2 (as gendaymtx)",
+                             (rad["dc"] @ sky_e).mean(1) / base - 1),
+                            ("ours x ours (the table above)", (ours_dc @ sky_o).mean(1) / base - 1))],
+            title="Sky-only annual mean illuminance against Radiance's, split")
         print("Radiance steps (s): " + ", ".join(f"{k} {v:.1f}" for k, v in rt.items()))
         print("ours (s): " + ", ".join(f"{k} {v:.1f}" for k, v in summary["timings"].items())
               + "; coefficients: " + ", ".join(f"{k} {v:.1f}" for k, v in

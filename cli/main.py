@@ -83,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--mf", type=int, default=1, choices=[1, 2, 4],
                    help="sky subdivision: 1 Tregenza's 145 patches, 2 or 4 Reinhart's 577 or 2305")
     n.add_argument("--threshold", type=float, default=300.0, help="daylight autonomy threshold, lux")
+    n.add_argument("--from-irradiance", action="store_true",
+                   help="sky and sun illuminance from the file's irradiance by Perez's efficacy "
+                   "(as Radiance's gendaymtx), not from its illuminance fields")
     n.add_argument("--sky-rays", type=int, default=256, help="sky rays per element")
     n.add_argument("--point-rays", type=int, default=1024, help="sky rays per sensor point")
     n.add_argument("--preset", choices=PRESETS, help="solver preset (default: the scene's, else balanced)")
@@ -228,7 +231,7 @@ def cmd_annual(args) -> int:
     t0 = time.perf_counter()
     _, grids, summary = annual(scene, weather, mf=args.mf, settings=settings, threshold=args.threshold,
                                element_rays=args.sky_rays, point_rays=args.point_rays, log=log,
-                               use_cache=not args.no_cache)
+                               use_cache=not args.no_cache, from_irradiance=args.from_irradiance)
     summary["timings"]["total"] = time.perf_counter() - t0
     report = write_annual(args.out, scene, weather, grids, summary, threshold=args.threshold)
     if args.json:

@@ -166,7 +166,10 @@ def test_black_room_daylight_coefficients_equal_a_brute_force_sky_integral(write
     from radiosity.daylight.coefficients import daylight_coefficients
     from radiosity.scene.load import load_scene
 
-    scene = load_scene(write_scene(room(0.0)), require_light=False)
+    # the points off both of the opening's axes of symmetry, so that a sky turned or mirrored
+    # in the scene would show
+    grid = '[[grids]]\nname = "line"\norigin = [0.75, 1.0, 0.8]\nu = [3.0, 0, 0]\nv = [0, 0.5, 0]\nspacing = 1.0\n'
+    scene = load_scene(write_scene(room(0.0, grid=grid)), require_light=False)
     # Reinhart MF:2: with Tregenza's 145 patches the patch averages put this opening's Perez sky
     # component 2 % high (MF:4 0.2 %); a uniform sky has no such error
     patches = reinhart(2)
@@ -277,7 +280,7 @@ def test_weather_file_and_sun_positions(tmp_path):
         read_weather(tmp_path / "missing.epw")
 
 
-def test_annual_command(write_scene, tmp_path):
+def test_annual_command(write_scene, tmp_path, capsys):
     scene = write_scene(room(0.5))
     out = tmp_path / "out"
     r = run_cli("annual", scene, "--weather", WEATHER, "-o", out, "--sky-rays", "64", "--point-rays", "1024",
@@ -294,5 +297,26 @@ def test_annual_command(write_scene, tmp_path):
     np.testing.assert_allclose(rows["UDI_fell_short"] + rows["UDI_useful"] + rows["UDI_exceeded"], 100.0, atol=0.01)
     # the point under the opening gets direct sun for some occupied hours (summer noons)
     assert rows["sun_hours"][1] > 100
-    bad = run_cli("annual", scene, "--weather", tmp_path / "none.epw", "-o", out)
-    assert bad.returncode == 2 and "weather file not found" in bad.stderr
+    from cli.main import main
+
+    assert main(["annual", str(scene), "--weather", str(tmp_path / "none.epw"), "-o", str(out)]) == 2
+    assert "weather file not found" in capsys.readouterr().err
+    assert main(["annual", str(scene), "--weather", str(WEATHER), "-o", str(out), "--point-rays", "0"]) == 2
+
+
+def test_local_frame_follows_up_and_north():
+    from radiosity.daylight.coefficients import local_to_scene
+
+    # north 90 degrees clockwise from +y seen from above is +x; east is then -y
+    R = local_to_scene([0, 0, 1], 90.0)
+    np.testing.assert_allclose(R @ [0, 1, 0], [1, 0, 0], atol=1e-12)  # north
+    np.testing.assert_allclose(R @ [1, 0, 0], [0, -1, 0], atol=1e-12)  # east
+    np.testing.assert_allclose(R @ [0, 0, 1], [0, 0, 1], atol=1e-12)
+    # north 30 degrees: between +y and +x
+    np.testing.assert_allclose(local_to_scene([0, 0, 1], 30.0) @ [0, 1, 0], [0.5, math.sqrt(3) / 2, 0], atol=1e-12)
+    # a y-up scene: up is +y, north along -z by default, east = north x up = +x
+    R = local_to_scene([0, 1, 0], 0.0)
+    np.testing.assert_allclose(R @ [0, 0, 1], [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(R @ [0, 1, 0], [0, 0, -1], atol=1e-12)
+    np.testing.assert_allclose(R @ [1, 0, 0], [1, 0, 0], atol=1e-12)
+    assert np.allclose(R.T @ R, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)

@@ -52,16 +52,24 @@ def patch_luminances(sky, patches, frame, *, ground_luminance=0.0, samples=PATCH
     return np.append(L, ground_luminance)
 
 
-def hourly_sky(weather, patches, hours, *, ground_reflectance=0.2, samples=PATCH_SAMPLES):
+def hourly_sky(weather, patches, hours, *, ground_reflectance=0.2, samples=PATCH_SAMPLES,
+               from_irradiance: bool = False):
     """Per selected hour: (sky (h, n + 1) cd/m2 patch and ground luminances, sun (h, 3) local
     unit vectors toward the sun, sun_lux (h,) direct normal illuminance where the sun is up,
-    sun_patches (h, n + 1) cd/m2, the sun spread over its nearest patches)."""
+    sun_patches (h, n + 1) cd/m2, the sun spread over its nearest patches).
+
+    from_irradiance: take the illuminances from the file's irradiance by Perez's efficacy
+    models (as Radiance's gendaymtx does) instead of the file's illuminance fields."""
     from radiosity.daylight import perez
 
     sun_all = weather.sun()[hours]
     dni, dhi = weather.dni[hours], weather.dhi[hours]
     dni_lux, dhi_lux = weather.dni_lux[hours], weather.dhi_lux[hours]
     doy = weather.day_of_year[hours]
+    if from_irradiance:
+        Z = perez.zenith_of(sun_all)
+        eff_d, eff_b = perez.luminous_efficacy(perez.clearness(dni, dhi, Z), perez.brightness(dhi, Z, doy), Z)
+        dni_lux, dhi_lux = dni * eff_b, dhi * eff_d
     h = len(sun_all)
     n = patches.n
     sky = np.zeros((h, n + 1))
@@ -132,9 +140,9 @@ def metrics(E, sun, *, threshold=DA_THRESHOLD) -> dict:
 
 
 def annual(scene, weather, *, mf=1, settings=None, threshold=DA_THRESHOLD, element_rays=256,
-           point_rays=1024, log=None, use_cache=True):
+           point_rays=1024, log=None, use_cache=True, from_irradiance: bool = False):
     """Hourly illuminance and metrics of every grid. Returns (coefficients, per grid dicts of
-    `metrics` plus points, the summary dict)."""
+    `metrics` plus points, the summary dict). from_irradiance: see `hourly_sky`."""
     from radiosity.daylight.coefficients import daylight_coefficients
     from radiosity.daylight.patches import reinhart
 
@@ -148,7 +156,8 @@ def annual(scene, weather, *, mf=1, settings=None, threshold=DA_THRESHOLD, eleme
     t0 = time.perf_counter()
     hours = np.nonzero(weather.occupied(*OCCUPIED))[0]
     rho_g = float(getattr(scene.site, "ground_reflectance", 0.2) or 0.2) if scene.site is not None else 0.2
-    sky, sun_local, sun_lux, sun_patches = hourly_sky(weather, patches, hours, ground_reflectance=rho_g)
+    sky, sun_local, sun_lux, sun_patches = hourly_sky(weather, patches, hours, ground_reflectance=rho_g,
+                                                      from_irradiance=from_irradiance)
     t["sky_matrix"] = time.perf_counter() - t0
     say(f"sky matrix: {len(hours)} occupied hours x {patches.n + 1} patches")
     t0 = time.perf_counter()
@@ -162,6 +171,7 @@ def annual(scene, weather, *, mf=1, settings=None, threshold=DA_THRESHOLD, eleme
         grids.append(m)
     t["hourly"] = time.perf_counter() - t0
     summary = {"occupied_hours": int(len(hours)), "ground_reflectance": rho_g,
+               "illuminance_from": "irradiance (Perez efficacy)" if from_irradiance else "weather file",
                "coefficients": dc.stats, "timings": t}
     return dc, grids, summary
 
@@ -193,7 +203,8 @@ def write_annual(out_dir, scene, weather, grids, summary, *, threshold=DA_THRESH
             "UDI_exceeded_avg": float(np.mean(g["UDI_exceeded"])) if len(p) else 0.0,
             "points": int(len(p))}
     report["method"] = {"daylight_coefficients": summary["coefficients"],
-                        "ground_reflectance": summary["ground_reflectance"]}
+                        "ground_reflectance": summary["ground_reflectance"],
+                        "illuminance_from": summary["illuminance_from"]}
     report["stages"] = {"ran": ["meshing", "form_factors", "sky_rays", "solve", "grid_coefficients",
                                 "sky_matrix", "sun_shadow_rays", "metrics"],
                         "skipped": {"blinds": "no blind operation is modelled"}}
