@@ -116,7 +116,7 @@ def test_patches_tregenza_and_reinhart():
     assert ang.max() < 12.0  # no direction is further than a patch's half-diagonal from its centre
 
 
-def room(rho=0.0, hole=(1.0, 3.0, 1.0, 3.0), W=4.0, H=3.0, *, emit=None, grid=None):
+def room(rho=0.0, hole=(1.0, 3.0, 1.0, 3.0), W=4.0, H=3.0, *, emit=None, grid=None, pane=False):
     """A W x W x H room, one-sided polygons facing in, a roof opening (a gap in the ceiling, or
     an emitting polygon of exitance ``emit`` lm/m2 facing down in its place)."""
     x0, x1, y0, y1 = hole
@@ -130,19 +130,23 @@ def room(rho=0.0, hole=(1.0, 3.0, 1.0, 3.0), W=4.0, H=3.0, *, emit=None, grid=No
     s = f'[scene]\nname = "roof"\n[materials.wall]\nreflectance = {rho}\n'
     if emit is not None:
         s += f"[materials.sky]\nreflectance = 0\nemittance = {emit}\n"
+    if pane:
+        s += "[materials.glass]\nreflectance = 0\ntransmittance = 1\nior = 1.5\n"
     s += poly([[0, 0, 0], [W, 0, 0], [W, W, 0], [0, W, 0]])
     s += poly([[0, 0, 0], [0, 0, H], [W, 0, H], [W, 0, 0]]) + poly([[W, 0, 0], [W, 0, H], [W, W, H], [W, W, 0]])
     s += poly([[W, W, 0], [W, W, H], [0, W, H], [0, W, 0]]) + poly([[0, W, 0], [0, W, H], [0, 0, H], [0, 0, 0]])
     s += ceil(0, W, 0, y0) + ceil(0, W, y1, W) + ceil(0, x0, y0, y1) + ceil(x1, W, y0, y1)
     if emit is not None:
         s += ceil(x0, x1, y0, y1, "sky")
+    if pane:
+        s += ceil(x0, x1, y0, y1, "glass")
     s += grid or ('[[grids]]\nname = "line"\norigin = [0.75, 1.75, 0.8]\nu = [3.0, 0, 0]\nv = [0, 0.5, 0]\n'
                   'spacing = 1.0\n')
     s += '[solve]\npreset = "draft"\n'
     return s
 
 
-def _brute_force(sky, points, hole, H, n=240):
+def _brute_force(sky, points, hole, H, n=240, transmittance=None):
     """Sky illuminance at upward-facing points through a horizontal opening: the integral of
     L cos(theta_p) cos(theta_o) / r^2 over the opening (midpoint rule, n x n cells)."""
     x0, x1, y0, y1 = hole
@@ -157,7 +161,8 @@ def _brute_force(sky, points, hole, H, n=240):
         d = np.linalg.norm(r, axis=1)
         w = r / d[:, None]
         cos = w[:, 2]
-        out.append(float((sky.luminance(w) * cos * cos / d ** 2).sum() * dA))
+        T = 1.0 if transmittance is None else transmittance(cos)
+        out.append(float((T * sky.luminance(w) * cos * cos / d ** 2).sum() * dA))
     return np.array(out)
 
 
@@ -184,6 +189,29 @@ def test_black_room_daylight_coefficients_equal_a_brute_force_sky_integral(write
         ref = _brute_force(sky, pts, (1.0, 3.0, 1.0, 3.0), 3.0)
         np.testing.assert_allclose(E, ref, rtol=0.02)
         assert np.all(dc.indirect[0] == 0.0)  # black room: nothing comes back
+
+
+def test_black_room_with_a_glazed_opening_passes_the_slab_transmittance(write_scene):
+    """A pane (clear glass, n = 1.5) in the roof opening: the sky component is the brute-force
+    integral weighted by the slab's Fresnel transmittance at each angle of incidence."""
+    from raytrace.optics.fresnel import slab
+
+    from radiosity.daylight.annual import patch_luminances
+    from radiosity.daylight.coefficients import daylight_coefficients
+    from radiosity.scene.load import load_scene
+
+    class Uniform:
+        def luminance(self, d):
+            return np.where(d[:, 2] > 0, 1000.0, 0.0)
+
+    scene = load_scene(write_scene(room(0.0, pane=True)), require_light=False)
+    patches = tregenza()
+    dc = daylight_coefficients(scene, patches, element_rays=16, point_rays=16384, use_cache=False)
+    E = dc.illuminance(0, patch_luminances(Uniform(), patches, dc.frame)[None])[0]
+    T = lambda c: slab(c, np.full(len(c), 1.5), np.ones(len(c)))[1]  # noqa: E731
+    ref = _brute_force(Uniform(), dc.points[0], (1.0, 3.0, 1.0, 3.0), 3.0, transmittance=T)
+    np.testing.assert_allclose(E, ref, rtol=0.02)
+    assert np.all(E < 0.95 * _brute_force(Uniform(), dc.points[0], (1.0, 3.0, 1.0, 3.0), 3.0))
 
 
 def test_uniform_sky_in_a_reflecting_room_equals_the_pipeline_with_an_emitter(write_scene):
