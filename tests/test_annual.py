@@ -25,7 +25,7 @@ import pytest
 from radiosity.daylight import perez
 from radiosity.daylight.patches import reinhart, tregenza
 
-from conftest import ROOT, run_cli
+from conftest import ROOT
 
 WEATHER = ROOT / "sample_rooms" / "weather" / "greensboro_nc_723170_tmy3.epw.gz"
 
@@ -311,9 +311,11 @@ def test_weather_file_and_sun_positions(tmp_path):
 def test_annual_command(write_scene, tmp_path, capsys):
     scene = write_scene(room(0.5))
     out = tmp_path / "out"
-    r = run_cli("annual", scene, "--weather", WEATHER, "-o", out, "--sky-rays", "64", "--point-rays", "1024",
-                "--rays", "256", "-q")
-    assert r.returncode == 0, r.stderr
+    from cli.main import main
+
+    # in-process (the argparse front end and exit codes as the `radiosity` command runs them)
+    assert main(["annual", str(scene), "--weather", str(WEATHER), "-o", str(out), "--sky-rays", "64",
+                 "--point-rays", "1024", "--rays", "256", "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
     g = rep["grids"]["line"]
     rows = np.genfromtxt(out / "annual" / "line.csv", delimiter=",", names=True)
@@ -325,8 +327,6 @@ def test_annual_command(write_scene, tmp_path, capsys):
     np.testing.assert_allclose(rows["UDI_fell_short"] + rows["UDI_useful"] + rows["UDI_exceeded"], 100.0, atol=0.01)
     # the point under the opening gets direct sun for some occupied hours (summer noons)
     assert rows["sun_hours"][1] > 100
-    from cli.main import main
-
     assert main(["annual", str(scene), "--weather", str(tmp_path / "none.epw"), "-o", str(out)]) == 2
     assert "weather file not found" in capsys.readouterr().err
     assert main(["annual", str(scene), "--weather", str(WEATHER), "-o", str(out), "--point-rays", "0"]) == 2
