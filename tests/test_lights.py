@@ -173,11 +173,12 @@ preset = "draft"
     report = json.loads((out / "report.json").read_text())
     st = report["grids"]["workplane"]
     rows = list(csv.DictReader((out / "grids" / "workplane.csv").open()))
-    assert list(rows[0]) == ["x", "y", "z", "illuminance", "direct", "indirect"]
+    assert list(rows[0]) == ["x", "y", "z", "illuminance", "direct", "indirect", "caustic"]
     E = np.array([float(r["illuminance"]) for r in rows])
     d = np.array([float(r["direct"]) for r in rows])
     i = np.array([float(r["indirect"]) for r in rows])
-    assert np.allclose(E, d + i, rtol=1e-5)
+    c = np.array([float(r["caustic"]) for r in rows])
+    assert np.allclose(E, d + i + c, rtol=1e-5)
     assert st["points"] == len(rows) == 25
     assert st["E_avg"] == pytest.approx(E.mean(), rel=1e-5)
     assert st["U0"] == pytest.approx(E.min() / E.mean(), rel=1e-4)
