@@ -422,10 +422,17 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()
     grids = evaluate_grids(scene, sol, n_rays=settings.rays, dim=dim, settings=settings)
     sol.summary["timings"]["grids"] = time.perf_counter() - t1
+    views = {}
+    if scene.views:  # report.json views.NAME: UGR, E_v, DGP with a sky (radiosity.results.glare)
+        from radiosity.results.glare import views_report
+
+        t1 = time.perf_counter()
+        views = views_report(scene, sol, settings)
+        sol.summary["timings"]["views"] = time.perf_counter() - t1
     if not reused:
         write_solution(sol, out, t_start=t0)
     report = write_report(out, scene, sol, grids, extra={
-        "solution_reused": reused, "dimmed": dim or {},
+        "solution_reused": reused, "dimmed": dim or {}, "views": views,
         "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}})
     return report
 

@@ -13,6 +13,16 @@ measured on the focal plane, is ``aperture * |d - f| / d`` (the circle of confus
 the focal plane; in pixels divide by `Camera.pixel_size_at` ``(f)``). ``aperture = 0`` is a
 pinhole.
 
+Angular fisheye (``projection="angular"``, Radiance's ``-vta``): the angle of a ray from the
+view axis grows linearly with the distance of its image position from the image centre,
+theta = (r / (W / 2)) * fov / 2, with r in pixels and the same angular scale vertically, so a
+square image with ``fov = 180`` holds the whole hemisphere in front of the eye in the inscribed
+circle (the corners look behind the eye; `Camera.inside` tells the pixels of the circle).
+Direction = cos(theta) forward + sin(theta) (cos(phi) right + sin(phi) up), phi the polar angle
+of the image position (x right, y up on screen). It is always a pinhole (no lens).
+`Camera.pixel_solid_angles` gives each pixel's solid angle (the spherical quadrilateral of its
+corner directions), for any projection.
+
 Shutter: a sample's time is drawn from the shutter function over ``[open, close]``: ``box``
 (uniform) or ``gaussian`` (a normal centred on the interval with sigma = width / 6, truncated to
 the interval). A moving surface is displaced by ``motion * time`` (see `raytrace.integrator`).
@@ -30,6 +40,7 @@ import numpy as np
 from raytrace.optics.frame import look_at_basis
 
 SHUTTER_FUNCTIONS = ("box", "gaussian")
+PROJECTIONS = ("perspective", "angular")
 #: the gaussian shutter's sigma is the interval width divided by this (so +-3 sigma fills it)
 GAUSSIAN_SHUTTER_SIGMAS = 6.0
 
@@ -69,9 +80,21 @@ def _disk_many(u, out):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def camera_ray(params, x, y, lu, lv):  # pragma: no cover - compiled
-    """One primary ray. params : (18,) float64 from `Camera.params`; (x, y) the image position in
-    pixels; (lu, lv) the lens sample. Returns ox, oy, oz, dx, dy, dz (unit direction)."""
-    # params: eye 0:3, forward 3:6, right 6:9, up 9:12, tx, ty, width, height, aperture, focus
+    """One primary ray. params : (18,) or (19,) float64 from `Camera.params`; (x, y) the image
+    position in pixels; (lu, lv) the lens sample. Returns ox, oy, oz, dx, dy, dz (unit direction)."""
+    # params: eye 0:3, forward 3:6, right 6:9, up 9:12, tx, ty, width, height, aperture, focus,
+    # [projection: 0 perspective, 1 angular fisheye, whose tx, ty are half angles in radians]
+    if params.shape[0] > 18 and params[18] > 0.5:
+        ax = (2.0 * x / params[14] - 1.0) * params[12]
+        ay = (1.0 - 2.0 * y / params[15]) * params[13]
+        theta = np.sqrt(ax * ax + ay * ay)
+        c = np.cos(theta)
+        k = np.sin(theta) / theta if theta > 1e-12 else 1.0
+        dx = c * params[3] + k * (ax * params[6] + ay * params[9])
+        dy = c * params[4] + k * (ax * params[7] + ay * params[10])
+        dz = c * params[5] + k * (ax * params[8] + ay * params[11])
+        ln = np.sqrt(dx * dx + dy * dy + dz * dz)
+        return params[0], params[1], params[2], dx / ln, dy / ln, dz / ln
     sx = (2.0 * x / params[14] - 1.0) * params[12]
     sy = (1.0 - 2.0 * y / params[15]) * params[13]
     dx = params[3] + sx * params[6] + sy * params[9]
@@ -104,13 +127,15 @@ class Camera:
     """A thin-lens perspective camera with a shutter.
 
     eye, look_at, up : (3,) float64, metres (up need not be perpendicular to the view)
-    fov : float, degrees, horizontal field of view (0 < fov < 180)
+    fov : float, degrees, horizontal field of view (0 < fov < 180; angular: 0 < fov <= 360)
     resolution : (width, height) pixels
     aperture : float, metres, lens radius (0 = pinhole)
     focus_distance : float, metres along the view axis to the sharp plane (<= 0: pinhole)
     shutter_open, shutter_close : float, the shutter interval (scene time units; surfaces move by
         ``motion * time``), open <= close
     shutter_function : "box" | "gaussian"
+    projection : "perspective" (a thin lens) or "angular" (an angular fisheye, Radiance's -vta;
+        see the module docstring)
     """
 
     eye: np.ndarray
@@ -123,6 +148,7 @@ class Camera:
     shutter_open: float = 0.0
     shutter_close: float = 1.0
     shutter_function: str = "box"
+    projection: str = "perspective"
 
     def __post_init__(self):
         eye = np.asarray(self.eye, dtype=np.float64)
@@ -134,7 +160,12 @@ class Camera:
         w, h = (int(v) for v in self.resolution)
         if w < 1 or h < 1:
             raise ValueError(f"resolution must be positive, got {self.resolution}")
-        if not 0.0 < self.fov < 180.0:
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
+        if self.projection == "angular":
+            if not 0.0 < self.fov <= 360.0:
+                raise ValueError(f"an angular fisheye's fov must lie in (0, 360] degrees, got {self.fov}")
+        elif not 0.0 < self.fov < 180.0:
             raise ValueError(f"fov must lie in (0, 180) degrees, got {self.fov}")
         if self.shutter_close < self.shutter_open:
             raise ValueError("shutter_close must not precede shutter_open")
@@ -185,7 +216,7 @@ class Camera:
 
     @property
     def is_pinhole(self) -> bool:
-        return not (self.aperture > 0.0 and self.focus_distance > 0.0)
+        return self.projection == "angular" or not (self.aperture > 0.0 and self.focus_distance > 0.0)
 
     # -----------------------------------------------------------------------------------------
 
@@ -205,7 +236,10 @@ class Camera:
         xy = np.ascontiguousarray(pixel_xy, dtype=np.float64).reshape(-1, 2)
         lens = (np.full((len(xy), 2), 0.5) if lens_u is None
                 else np.ascontiguousarray(lens_u, dtype=np.float64).reshape(-1, 2))
-        params = self.params if lens_u is not None else self.params * np.r_[np.ones(16), 0.0, 0.0]
+        params = self.params
+        if lens_u is None:
+            params = params.copy()
+            params[16:18] = 0.0
         o = np.empty((len(xy), 3))
         d = np.empty((len(xy), 3))
         _rays_kernel(params, xy, lens, o, d)
@@ -214,15 +248,55 @@ class Camera:
     @property
     def params(self) -> np.ndarray:
         """(18,) float64 for `camera_ray`: eye, forward, right, up, tan half fov x and y, width,
-        height, aperture, focus distance (the last two 0 for a pinhole)."""
+        height, aperture, focus distance (the last two 0 for a pinhole); an angular fisheye
+        gives (19,): the half angles in radians instead of the tangents, and a last 1."""
+        if self.projection == "angular":
+            hx = float(np.radians(self.fov) / 2.0)
+            return np.concatenate([self.eye, self._forward, self._right, self._true_up,
+                                   [hx, hx * self.height / self.width, float(self.width),
+                                    float(self.height), 0.0, 0.0, 1.0]])
         tx, ty = self.tan_half_fov
         lens = (0.0, 0.0) if self.is_pinhole else (float(self.aperture), float(self.focus_distance))
         return np.concatenate([self.eye, self._forward, self._right, self._true_up,
                                [tx, ty, float(self.width), float(self.height), *lens]])
 
+    def pixel_directions(self) -> np.ndarray:
+        """(h, w, 3) float64 unit directions through the pixel centres (row 0 at the top)."""
+        w, h = self.resolution
+        y, x = np.mgrid[0:h, 0:w]
+        _, d = self.rays(np.stack([x.ravel() + 0.5, y.ravel() + 0.5], axis=1))
+        return d.reshape(h, w, 3)
+
+    def inside(self) -> np.ndarray:
+        """(h, w) bool: pixels whose centre direction lies within the field of view (an angular
+        fisheye: within fov / 2 of the view axis, the inscribed circle; perspective: all)."""
+        w, h = self.resolution
+        if self.projection != "angular":
+            return np.ones((h, w), dtype=bool)
+        cos_t = self.pixel_directions() @ self._forward
+        return cos_t >= np.cos(min(np.radians(self.fov) / 2.0, np.pi))
+
+    def pixel_solid_angles(self) -> np.ndarray:
+        """(h, w) float64, sr: the solid angle of each pixel, the spherical quadrilateral spanned
+        by the directions through its four corners (two spherical triangles, Van Oosterom and
+        Strackee 1983)."""
+        w, h = self.resolution
+        y, x = np.mgrid[0:h + 1, 0:w + 1]
+        _, c = self.rays(np.stack([x.ravel(), y.ravel()], axis=1).astype(np.float64))
+        c = c.reshape(h + 1, w + 1, 3)
+        a, b, cc, d = c[:-1, :-1], c[:-1, 1:], c[1:, 1:], c[1:, :-1]
+        return _triangle_solid_angle(a, b, cc) + _triangle_solid_angle(a, cc, d)
+
     def shutter_times(self, u: np.ndarray) -> np.ndarray:
         """Sample times from the shutter function. u : (m,) float64 in [0, 1). Returns (m,)."""
         return shutter_times(u, self.shutter_open, self.shutter_close, self.shutter_function)
+
+
+def _triangle_solid_angle(a, b, c) -> np.ndarray:
+    """Solid angle (sr) of spherical triangles with unit corner vectors a, b, c (..., 3)."""
+    num = np.abs(np.einsum("...i,...i", a, np.cross(b, c)))
+    den = 1.0 + np.einsum("...i,...i", a, b) + np.einsum("...i,...i", b, c) + np.einsum("...i,...i", c, a)
+    return 2.0 * np.arctan2(num, den)
 
 
 def shutter_times(u, open_, close, function="box") -> np.ndarray:

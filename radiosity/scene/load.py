@@ -318,6 +318,9 @@ def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
         photometry = t.string("photometry", None)
         if (intensity is None) == (photometry is None):
             raise t.error(None, "needs exactly one of photometry, intensity")
+        size = t.vector("luminous_size", n=2)  # [width, length] of the luminous opening
+        if size is not None and np.any(size <= 0):
+            raise t.error("luminous_size", "width and length must be positive")
         path = None
         if photometry is not None:
             path = (folder / photometry).resolve()
@@ -326,7 +329,8 @@ def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
         t.finish()
         out.append(Luminaire(name=name, position=position, aim=aim / np.linalg.norm(aim),
                              rotation=rotation, dimming=dimming, color=color,
-                             intensity=intensity, photometry=path))
+                             intensity=intensity, photometry=path,
+                             luminous_size=None if size is None else tuple(float(x) * scale for x in size)))
     return out
 
 

@@ -81,6 +81,7 @@ class Luminaire:
     color: np.ndarray  # (3,) multiplier per channel
     intensity: float | None  # cd, for a bare point source
     photometry: Path | None
+    luminous_size: tuple | None = None  # (width, length) metres: `luminous_size = [w, l]`
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ tokens.py    lines and numbers of a file, with the line of each for messages
 tilt.py      `Tilt`: IES tilt factors and the mounting rule per lamp-to-luminaire geometry
 ies.py       `read_ies`: IES LM-63 (1986..2019), type C and B, TILT
 ldt.py       `read_ldt`: EULUMDAT, Isym 0..4
+luminous.py  `LuminousShape`: the luminous opening (IES/LDT dimensions), projected areas
 `load_photometry` (here) dispatches on the suffix (``.ies`` / ``.ldt``, any case).
 
 A malformed file raises `radiosity.errors.InputError` ``(path, "line N", what is wrong)``.
@@ -27,10 +28,11 @@ from pathlib import Path
 from radiosity.errors import InputError
 from radiosity.scene.photometry.ies import read_ies
 from radiosity.scene.photometry.ldt import read_ldt
+from radiosity.scene.photometry.luminous import LuminousShape
 from radiosity.scene.photometry.table import Photometry
 from radiosity.scene.photometry.tilt import Tilt
 
-__all__ = ["Photometry", "Tilt", "load_photometry", "read_ies", "read_ldt"]
+__all__ = ["LuminousShape", "Photometry", "Tilt", "load_photometry", "read_ies", "read_ldt"]
 
 
 def load_photometry(path) -> Photometry:

@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from radiosity.errors import InputError
+from radiosity.scene.photometry.luminous import ies_shape
 from radiosity.scene.photometry.symmetry import BI0, BI90, FULL, QUAD, ROT, expand_c
 from radiosity.scene.photometry.table import ANGLE_TOL_DEG, Photometry, bilinear
 from radiosity.scene.photometry.tilt import Tilt
@@ -184,8 +185,9 @@ def read_ies(path) -> Photometry:
     units, line = tok.integer("units type")
     if units not in (1, 2):
         raise tok.error(line, f"units type must be 1 (feet) or 2 (meters), got {units}")
-    for what in ("luminous width", "luminous length", "luminous height"):
-        tok.number(what)
+    dims = [tok.number(what)[0] for what in ("luminous width", "luminous length", "luminous height")]
+    feet = 0.3048 if units == 1 else 1.0
+    luminous = ies_shape(*(x * feet for x in dims))  # width, length, height in metres
     ballast, line = tok.number("ballast factor")
     if ballast <= 0:
         raise tok.error(line, f"ballast factor must be positive, got {ballast:g}")
@@ -239,7 +241,8 @@ def read_ies(path) -> Photometry:
         c_grid, v, c_table = _type_b_to_c(np.clip(h, -90.0, 90.0), v, table)
 
     return Photometry(
-        vertical_deg=v, horizontal_deg=c_grid, candela=c_table, lumens=lumens, source=str(path), tilt=tilt
+        vertical_deg=v, horizontal_deg=c_grid, candela=c_table, lumens=lumens, source=str(path), tilt=tilt,
+        luminous=luminous,
     )
 
 

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from radiosity.errors import InputError
+from radiosity.scene.photometry.luminous import ldt_shape
 from radiosity.scene.photometry.symmetry import BI0, BI90, FULL, QUAD, ROT, expand_c
 from radiosity.scene.photometry.table import ANGLE_TOL_DEG, Photometry
 from radiosity.scene.photometry.tokens import (Tokens, check_ascending, check_non_negative,
@@ -107,8 +108,10 @@ def read_ldt(path) -> Photometry:
     texts = ("measurement report number", "luminaire name", "luminaire number", "file name", "date/user")
     for i, what in enumerate(texts):
         text(7 + i, what)
-    for i in range(12, 21):
-        number(i, "luminaire dimension")
+    dims = [number(i, "luminaire dimension") for i in range(12, 21)]
+    # lines 16-21: length (or diameter), width (0: round) and the four side heights of the
+    # luminous area, mm
+    luminous = ldt_shape(dims[3] / 1000.0, dims[4] / 1000.0, [x / 1000.0 for x in dims[5:9]])
     number(21, "downward flux fraction")
     lor = number(22, "light output ratio LOR")
     if lor < 0:
@@ -180,6 +183,7 @@ def read_ldt(path) -> Photometry:
         lumens=total_flux * lor / 100.0,
         source=str(path),
         tilt=None,
+        luminous=luminous,
     )
 
 

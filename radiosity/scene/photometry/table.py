@@ -52,6 +52,9 @@ class Photometry:
         The file path, for messages.
     tilt : radiosity.scene.photometry.tilt.Tilt or None
         IES TILT=INCLUDE / TILT=<file> data not yet applied, else None.
+    luminous : radiosity.scene.photometry.luminous.LuminousShape or None
+        The luminous opening from the file's header (IES luminous width, length, height;
+        EULUMDAT luminous area), metres; None where the file gives none (all zero).
 
     The arrays are stored as read-only float64 copies.
     """
@@ -62,6 +65,7 @@ class Photometry:
     lumens: float
     source: str = "<table>"
     tilt: object = None  # Tilt | None
+    luminous: object = None  # LuminousShape | None
 
     def __post_init__(self):
         v = frozen_array(self.vertical_deg)
@@ -80,6 +84,8 @@ class Photometry:
         if not np.all(np.isfinite(cd)) or np.any(cd < 0):
             raise ValueError("candela must be finite and non-negative")
         tilt = self.tilt
+        if self.luminous is not None and not hasattr(self.luminous, "projected_area"):
+            raise ValueError("luminous must be a radiosity.scene.photometry.luminous.LuminousShape or None")
         if tilt is not None and not hasattr(tilt, "factor_for"):
             raise ValueError("tilt must be a radiosity.scene.photometry.tilt.Tilt or None")
         object.__setattr__(self, "vertical_deg", v)

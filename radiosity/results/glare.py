@@ -1,0 +1,462 @@
+"""Glare at a view: UGR (CIE 117), the vertical illuminance at the eye and DGP (Wienold and
+Christoffersen 2006); what `radiosity analyze` writes as ``views.NAME`` in report.json.
+
+UGR (CIE 117-1995)
+------------------
+    UGR = 8 log10( 0.25 / L_b * sum_i L_i^2 omega_i / p_i^2 )
+
+* L_i, cd/m2: luminaire i's luminance toward the eye, its intensity toward the eye (the
+  photometry, dimming and colour: `radiosity.transport.luminaires.Source`) over the projected
+  area of its luminous opening (`radiosity.scene.photometry.luminous.LuminousShape`: the IES or
+  EULUMDAT luminous dimensions, or the scene's ``luminous_size = [w, l]``, which wins where both
+  are given); omega_i = A_projected / r^2, sr. A luminaire with neither is left out of the sum
+  and named in ``left_out``; one hidden from the eye (a shadow ray) or outside the position
+  index's field (behind the eye, below the line of sight, beyond T/R = 3 or at the table's
+  empty cells high above the eye) is named in ``outside``.
+* p_i: Guth's position index. Default ``"cie117"``: CIE 117 Table 4.1, bilinear in H/R and T/R
+  (H height above the line of sight, T lateral offset, R distance along it), the table that
+  CIE 190's UGR tables use (transcribed as published, T/R = 2.7 / H/R = 0.6 reads 7.50 there).
+  ``"levin"``: Levin's fit of Guth's data as Radiance's glarendx.c evaluates it (sigma the angle
+  from the line of sight, tau the angle of the plane through the line of sight and the source
+  from the vertical, degrees: p = exp(sigma ((35.2 - 0.31889 tau - 1.22 exp(-2 tau / 9)) 1e-3
+  + sigma (21 + 0.26667 tau - 0.002963 tau^2) 1e-5))). Their gap over the table is measured by
+  benchmarks/glare.py and bounded by tests/test_glare.py.
+* L_b = E_ind / pi, cd/m2, E_ind = E_v - E_dir: the vertical illuminance at the eye (normal along
+  the line of sight, from the sensor-grid machinery of `radiosity.results.grids`: shadow rays
+  plus a gather of the solution) less the luminaires' straight direct light at the eye (their
+  mirror images, emitting surfaces and daylight stay in the background).
+
+DGP (Wienold and Christoffersen 2006, as evalglare 2.x computes it)
+-------------------------------------------------------------------
+    DGP = 5.87e-5 E_v + 0.092 log10(1 + sum_s L_s^2 omega_s / (E_v^1.87 P_s^2)) + 0.159
+
+from a 180-degree angular fisheye (`raytrace.camera.Camera` with ``projection="angular"``,
+Radiance's -vta), capped at 1, times the low-light factor exp(0.024 E_v - 4) / (1 + exp(0.024
+E_v - 4)) below 1000 lux. E_v = sum L cos(theta) omega over the hemisphere in front of the eye.
+Glare-source pixels, by evalglare's default rule: luminance above 5 x the image's mean luminance
+(solid-angle weighted over the hemisphere), or above a fixed threshold in cd/m2 where one is
+given (evalglare's -b with a value over 100). Pixels closer than 0.1 rad to each other join
+one source (single linkage, evalglare's search radius); pixels of a source at or above
+50,000 cd/m2 are split into sources of their own (evalglare's peak extraction). Each source's
+L_s is its solid-angle weighted mean luminance, omega_s its solid angle, P_s the position index
+at its solid-angle weighted mean pixel position: Levin's fit above the line of sight, Iwata's
+1 + f r below it (r = sqrt(tan^2 phi + tan^2 theta_h) capped at 3, f = 0.8, or 1.2 for r > 0.6),
+at most 16. `dgp` works on any fisheye image; the report gives DGP only where the scene has a
+``[sky]``, from `fisheye_image` (point luminaires do not show in a render, so a luminaire-lit
+view's DGP would miss them). `write_fisheye_hdr` writes the image as a Radiance picture with
+its -vta view, for evalglare.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from raytrace.optics.colour import LUMINOUS
+from raytrace.optics.frame import look_at_basis
+
+#: CIE 117-1995 Table 4.1, Guth's position index; rows T/R = 0.0, 0.1, ..., 3.0, columns
+#: H/R = 0.0, 0.1, ..., 1.9 ('-': no value in the table)
+_GUTH_ROWS = (
+    "1 1.26 1.53 1.9 2.35 2.86 3.5 4.2 5 6 7 8.1 9.25 10.35 11.7 13.15 14.7 16.2 - -",
+    "1.05 1.22 1.46 1.8 2.2 2.75 3.4 4.1 4.8 5.8 6.8 8 9.1 10.3 11.6 13 14.6 16.1 - -",
+    "1.12 1.3 1.5 1.8 2.2 2.66 3.18 3.88 4.6 5.5 6.5 7.6 8.75 9.85 11.2 12.7 14 15.7 - -",
+    "1.22 1.38 1.6 1.97 2.25 2.7 3.25 3.9 4.6 5.45 6.45 7.4 8.4 9.5 10.85 12.1 13.7 15 - -",
+    "1.32 1.47 1.7 1.96 2.35 2.8 3.3 3.9 4.6 5.4 6.4 7.3 8.3 9.4 10.6 11.9 13.2 14.6 16 -",
+    "1.43 1.6 1.82 2.1 2.48 2.91 3.4 3.98 4.7 5.5 6.4 7.3 8.3 9.4 10.5 11.75 13 14.4 15.7 -",
+    "1.55 1.72 1.98 2.3 2.65 3.1 3.6 4.1 4.8 5.5 6.4 7.35 8.4 9.4 10.5 11.7 13 14.1 15.4 -",
+    "1.7 1.88 2.12 2.48 2.87 3.3 3.78 4.3 4.88 5.6 6.5 7.4 8.5 9.5 10.5 11.7 12.85 14 15.2 -",
+    "1.82 2 2.32 2.7 3.08 3.5 3.92 4.5 5.1 5.75 6.6 7.5 8.6 9.5 10.6 11.75 12.8 14 15.1 -",
+    "1.96 2.2 2.54 2.9 3.3 3.7 4.2 4.75 5.3 6 6.75 7.7 8.7 9.65 10.75 11.8 12.9 14 15 16",
+    "2.11 2.4 2.75 3.1 3.5 3.91 4.4 5 5.6 6.2 7 7.9 8.8 9.75 10.8 11.9 12.95 14 15 16",
+    "2.3 2.55 2.92 3.3 3.72 4.2 4.7 5.25 5.8 6.55 7.2 8.15 9 9.9 10.95 12 13 14 15 16",
+    "2.4 2.75 3.12 3.5 3.9 4.35 4.85 5.5 6.05 6.7 7.5 8.3 9.2 10 11.02 12.1 13.1 14 15 16",
+    "2.55 2.9 3.3 3.7 4.2 4.65 5.2 5.7 6.3 7 7.7 8.55 9.35 10.2 11.2 12.25 13.2 14 15 16",
+    "2.7 3.1 3.5 3.9 4.35 4.85 5.35 5.85 6.5 7.25 8 8.7 9.5 10.4 11.4 12.4 13.25 14.05 15 16",
+    "2.85 3.15 3.65 4.1 4.55 5 5.5 6.2 6.8 7.5 8.2 8.85 9.7 10.55 11.5 12.5 13.3 14.05 15.02 16",
+    "2.95 3.4 3.8 4.25 4.75 5.2 5.75 6.3 7 7.65 8.4 9 9.8 10.8 11.75 12.6 13.4 14.2 15.1 16",
+    "3.1 3.55 4 4.5 4.9 5.4 5.95 6.5 7.2 7.8 8.5 9.2 10 10.85 11.85 12.75 13.45 14.2 15.1 16",
+    "3.25 3.7 4.2 4.65 5.1 5.6 6.1 6.75 7.4 8 8.65 9.35 10.1 11 11.9 12.8 13.5 14.2 15.1 16",
+    "3.43 3.86 4.3 4.75 5.2 5.7 6.3 6.9 7.5 8.17 8.8 9.5 10.2 11 12 12.82 13.55 14.2 15.1 16",
+    "3.5 4 4.5 4.9 5.35 5.8 6.4 7.1 7.7 8.3 8.9 9.6 10.4 11.1 12 12.85 13.6 14.3 15.1 16",
+    "3.6 4.17 4.65 5.05 5.5 6 6.6 7.2 7.82 8.45 9 9.75 10.5 11.2 12.1 12.9 13.7 14.35 15.1 16",
+    "3.75 4.25 4.72 5.2 5.6 6.1 6.7 7.35 8 8.55 9.15 9.85 10.6 11.3 12.1 12.9 13.7 14.4 15.15 16",
+    "3.85 4.35 4.8 5.25 5.7 6.22 6.8 7.4 8.1 8.65 9.3 9.9 10.7 11.4 12.2 12.95 13.7 14.4 15.2 16",
+    "3.95 4.4 4.9 5.35 5.8 6.3 6.9 7.5 8.2 8.8 9.4 10 10.8 11.5 12.25 13 13.75 14.45 15.2 16",
+    "4 4.5 4.96 5.4 5.85 6.4 6.95 7.55 8.25 8.85 9.5 10.05 10.85 11.55 12.3 13 13.8 14.5 15.25 16",
+    "4.07 4.55 5.05 5.47 5.95 6.46 7 7.65 8.35 8.95 9.55 10.1 10.9 11.6 12.32 13 13.8 14.5 15.25 16",
+    "4.1 4.6 5.1 5.53 6 6.5 7.5 7.7 8.4 9 9.6 10.16 10.92 11.63 12.35 13 13.8 14.5 15.25 16",
+    "4.15 4.62 5.15 5.56 6.05 6.55 7.08 7.73 8.45 9.05 9.65 10.2 10.95 11.65 12.35 13 13.8 14.5 15.25 16",
+    "4.2 4.65 5.17 5.6 6.07 6.57 7.12 7.75 8.5 9.1 9.7 10.23 10.95 11.65 12.35 13 13.8 14.5 15.25 16",
+    "4.22 4.67 5.2 5.65 6.12 6.6 7.15 7.8 8.55 9.12 9.7 10.23 10.95 11.65 12.35 13 13.8 14.5 15.25 16",
+)
+GUTH_TABLE = np.array([[math.nan if v == "-" else float(v) for v in row.split()] for row in _GUTH_ROWS])
+GUTH_T_R = np.round(np.arange(31) * 0.1, 10)  # rows
+GUTH_H_R = np.round(np.arange(20) * 0.1, 10)  # columns
+POSITION_INDEX_METHODS = ("cie117", "levin")
+
+#: DGP (Wienold and Christoffersen 2006; the coefficients evalglare 2.x uses)
+DGP_C1, DGP_C2, DGP_C3, DGP_EV_EXPONENT = 5.87e-5, 0.092, 0.159, 1.87
+#: evalglare's defaults: threshold factor on the mean luminance, merge radius (rad), peak limit
+GLARE_THRESHOLD_FACTOR = 5.0
+GLARE_MERGE_ANGLE = 0.1
+GLARE_PEAK_LUMINANCE = 50000.0
+#: Radiance's luminous efficacy of its RGB unit (cd/m2 per unit radiance)
+RADIANCE_EFFICACY = 179.0
+#: gather rays for the vertical illuminance at an eye (one point: cheap, so more than a grid's)
+EYE_GATHER_RAYS = 4096
+#: fisheye render for DGP: pixels across, samples per pixel
+FISHEYE_RESOLUTION = 256
+FISHEYE_SAMPLES = 4
+
+
+def position_index(directions, forward, up, method: str = "cie117") -> np.ndarray:
+    """Guth's position index of sources seen along unit ``directions`` (m, 3) from the eye, the
+    line of sight ``forward`` (3,) unit and ``up`` (3,) unit perpendicular to it.
+
+    method : "cie117" (Table 4.1, bilinear; NaN behind the eye, below the line of sight, beyond
+        T/R = 3 and at the table's empty cells) or "levin" (Levin's fit, NaN behind the eye).
+    Returns (m,) float64.
+    """
+    d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    f, u = np.asarray(forward, float), np.asarray(up, float)
+    side = np.cross(f, u)
+    R, H, T = d @ f, d @ u, np.abs(d @ side)
+    out = np.full(len(d), np.nan)
+    ahead = R > 0
+    if method == "levin":
+        c = np.clip(R / np.linalg.norm(d, axis=1), -1.0, 1.0)
+        sigma = np.degrees(np.arccos(c))
+        s = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+        cos_tau = np.where(s > 0, np.abs(H) / np.linalg.norm(d, axis=1) / np.maximum(s, 1e-300), 1.0)
+        tau = np.degrees(np.arccos(np.clip(cos_tau, 0.0, 1.0)))
+        expo = sigma * ((35.2 - 0.31889 * tau - 1.22 * np.exp(-2.0 * tau / 9.0)) * 1e-3
+                        + sigma * (21.0 + 0.26667 * tau - 0.002963 * tau * tau) * 1e-5)
+        out[ahead] = np.exp(expo[ahead])
+        return out
+    if method != "cie117":
+        raise ValueError(f"method must be one of {POSITION_INDEX_METHODS}, got {method!r}")
+    ok = ahead & (H >= 0)
+    hr = np.where(ok, H / np.where(ahead, R, 1.0), 0.0)
+    tr = np.where(ok, T / np.where(ahead, R, 1.0), 0.0)
+    ok &= (hr <= GUTH_H_R[-1]) & (tr <= GUTH_T_R[-1])
+    i = np.clip(np.floor(tr * 10 + 1e-9).astype(int), 0, len(GUTH_T_R) - 2)
+    j = np.clip(np.floor(hr * 10 + 1e-9).astype(int), 0, len(GUTH_H_R) - 2)
+    s, t = tr * 10 - i, hr * 10 - j
+    g = GUTH_TABLE
+    val = (g[i, j] * (1 - s) * (1 - t) + g[i + 1, j] * s * (1 - t) + g[i, j + 1] * (1 - s) * t
+           + g[i + 1, j + 1] * s * t)
+    out[ok] = val[ok]  # NaN where a cell used is empty
+    return out
+
+
+@dataclass
+class GlareSource:
+    """One luminaire in the UGR sum: luminance (cd/m2) toward the eye, solid angle (sr),
+    position index, intensity toward the eye (cd), projected luminous area (m2), distance (m)."""
+
+    name: str
+    luminance: float
+    solid_angle: float
+    position_index: float
+    intensity: float
+    projected_area: float
+    distance: float
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "L": self.luminance, "omega": self.solid_angle,
+                "p": self.position_index, "I": self.intensity, "A_p": self.projected_area,
+                "distance": self.distance}
+
+
+@dataclass
+class UGRResult:
+    """UGR (None where no luminaire contributes or L_b is 0), the sources summed, the
+    luminaires left out (no luminous area) and those outside the field or hidden."""
+
+    ugr: float | None
+    background_luminance: float
+    sources: list = field(default_factory=list)
+    left_out: list = field(default_factory=list)
+    outside: list = field(default_factory=list)
+
+
+def ugr_value(luminance, solid_angle, position_index, background_luminance: float) -> float | None:
+    """8 log10(0.25 / L_b sum L^2 omega / p^2) over (k,) arrays; None for an empty sum or L_b <= 0."""
+    L, w, p = (np.asarray(a, dtype=np.float64) for a in (luminance, solid_angle, position_index))
+    total = float(np.sum(L * L * w / (p * p)))
+    if not total > 0 or not background_luminance > 0:
+        return None
+    return 8.0 * math.log10(0.25 / background_luminance * total)
+
+
+def luminaire_shape(source, luminaire):
+    """The `LuminousShape` of a luminaire: ``luminous_size = [w, l]`` (a flat rectangle) where
+    the scene gives it, else the photometry's luminous dimensions, else None."""
+    from radiosity.scene.photometry.luminous import LuminousShape
+
+    size = getattr(luminaire, "luminous_size", None)
+    if size is not None:
+        return LuminousShape.rectangle(length=size[1], width=size[0])
+    return getattr(getattr(source, "photometry", None), "luminous", None)
+
+
+def ugr(sources, shapes, eye, forward, up, background_luminance: float, *, method: str = "cie117",
+        visible=None) -> UGRResult:
+    """UGR at ``eye`` (3,) m looking along unit ``forward`` with unit ``up`` perpendicular to it.
+
+    sources : `raytrace.emitters.PointEmitter`s with a ``name`` (their intensity, frame, colour)
+    shapes : one `LuminousShape` or None per source
+    background_luminance : L_b, cd/m2
+    visible : None or a callable (points (k, 3)) -> (k,) bool, the luminaires seen from the eye
+    """
+    eye = np.asarray(eye, dtype=np.float64)
+    out = UGRResult(ugr=None, background_luminance=float(background_luminance))
+    rated = [(s, sh) for s, sh in zip(sources, shapes) if sh is not None]
+    out.left_out = [s.name for s, sh in zip(sources, shapes) if sh is None]
+    if not rated:
+        return out
+    pos = np.array([s.position for s, _ in rated], dtype=np.float64)
+    v = pos - eye
+    r = np.linalg.norm(v, axis=1)
+    p = position_index(v / r[:, None], forward, up, method)
+    seen = np.ones(len(rated), bool) if visible is None else np.asarray(visible(pos), bool)
+    for k, (src, shape) in enumerate(rated):
+        if not (np.isfinite(p[k]) and seen[k] and r[k] > 0):
+            out.outside.append(src.name)
+            continue
+        toward = -v[k] / r[k]  # from the luminaire to the eye
+        local = np.asarray(src.frame, dtype=np.float64) @ toward
+        area = float(shape.projected_area(local[None])[0])
+        intensity = float(src.intensity_toward(eye[None])[0] @ LUMINOUS)
+        if not (area > 0 and intensity > 0):
+            out.outside.append(src.name)
+            continue
+        out.sources.append(GlareSource(name=src.name, luminance=intensity / area,
+                                       solid_angle=area / r[k] ** 2, position_index=float(p[k]),
+                                       intensity=intensity, projected_area=area, distance=float(r[k])))
+    if out.sources:
+        out.ugr = ugr_value([g.luminance for g in out.sources], [g.solid_angle for g in out.sources],
+                            [g.position_index for g in out.sources], background_luminance)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# DGP from a fisheye image
+
+
+def evalglare_position_index(directions, forward, up) -> np.ndarray:
+    """evalglare's position index (m,): Levin's fit above the line of sight, Iwata's 1 + f r
+    below it, at most 16 (see the module docstring). directions (m, 3) unit."""
+    d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    f, u = np.asarray(forward, float), np.asarray(up, float)
+    p = position_index(d, f, u, "levin")
+    side = np.cross(f, u)
+    phi = np.arcsin(np.clip(d @ u, -1, 1))  # vertical angle, > 0 above the line of sight
+    theta_h = np.arcsin(np.clip(d @ side, -1, 1))  # horizontal angle
+    below = phi < 0
+    r = np.sqrt(np.tan(phi) ** 2 + np.tan(theta_h) ** 2)
+    fact = np.where(r > 0.6, 1.2, 0.8)
+    p = np.where(below, 1.0 + fact * np.minimum(r, 3.0), p)
+    return np.minimum(np.where(np.isfinite(p), p, 16.0), 16.0)
+
+
+@dataclass
+class DGPResult:
+    """dgp (low-light factor applied), E_v (lux, from the image), the threshold (cd/m2), the
+    low-light factor, and per glare source its luminance (cd/m2), solid angle (sr), position
+    index and pixel count."""
+
+    dgp: float
+    E_v: float
+    threshold: float
+    low_light_factor: float
+    sources: list = field(default_factory=list)
+
+
+def _clusters(dirs: np.ndarray, angle: float) -> np.ndarray:
+    """Labels (k,) of single-linkage clusters of unit directions (k, 3) closer than ``angle``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    k = len(dirs)
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)
+    pairs = cKDTree(dirs).query_pairs(2.0 * math.sin(angle / 2.0), output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k)) if len(pairs) \
+        else coo_matrix((k, k))
+    return connected_components(graph, directed=False)[1]
+
+
+def dgp(image, camera, *, threshold: float | None = None, factor: float = GLARE_THRESHOLD_FACTOR,
+        merge_angle: float = GLARE_MERGE_ANGLE, peak: float = GLARE_PEAK_LUMINANCE) -> DGPResult:
+    """DGP of a fisheye image (see the module docstring for the rule).
+
+    image : (h, w, 3) linear RGB, cd/m2 (Y by `LUMINOUS`), or (h, w) luminance, cd/m2
+    camera : the `raytrace.camera.Camera` the image was taken with (an angular fisheye)
+    threshold : fixed glare-source threshold, cd/m2 (None: ``factor`` x the mean luminance)
+    """
+    img = np.asarray(image, dtype=np.float64)
+    L = img @ LUMINOUS if img.ndim == 3 else img
+    h, w = L.shape
+    if (w, h) != tuple(camera.resolution):
+        raise ValueError(f"image is {w} x {h} pixels, the camera {camera.resolution}")
+    dirs = camera.pixel_directions()
+    omega = camera.pixel_solid_angles()
+    f = camera.forward
+    cos = dirs @ f
+    valid = camera.inside() & (cos >= 0.0)
+    E_v = float(np.sum((cos * omega * L)[valid]))
+    mean = float(np.sum((omega * L)[valid]) / np.sum(omega[valid]))
+    thr = float(threshold) if threshold is not None else factor * mean
+    glare = valid & (L > thr)
+    iy, ix = np.nonzero(glare)
+    gd, gl, gw = dirs[iy, ix], L[iy, ix], omega[iy, ix]
+    label = _clusters(gd, merge_angle)
+    if len(gl) and gl.max() >= peak:  # peak extraction: the brightest pixels of each source
+        hot = gl >= peak
+        sub = _clusters(gd[hot], merge_angle)
+        label = label.copy()
+        label[hot] = label.max() + 1 + sub
+    sources = []
+    total = 0.0
+    for s in np.unique(label):
+        m = label == s
+        om = float(gw[m].sum())
+        lum = float((gw[m] * gl[m]).sum() / om)
+        cx = float((gw[m] * (ix[m] + 0.5)).sum() / om)
+        cy = float((gw[m] * (iy[m] + 0.5)).sum() / om)
+        _, cd = camera.rays(np.array([[cx, cy]]))
+        p = float(evalglare_position_index(cd, f, camera.true_up)[0])
+        total += lum * lum * om / (p * p)
+        sources.append({"L": lum, "omega": om, "p": p, "pixels": int(m.sum())})
+    value = DGP_C1 * E_v + DGP_C3
+    if total > 0 and E_v > 0:
+        value += DGP_C2 * math.log10(1.0 + total / E_v ** DGP_EV_EXPONENT)
+    value = min(value, 1.0)
+    low = 1.0
+    if E_v < 1000.0:
+        low = math.exp(0.024 * E_v - 4.0) / (1.0 + math.exp(0.024 * E_v - 4.0))
+    return DGPResult(dgp=value * low, E_v=E_v, threshold=thr, low_light_factor=low, sources=sources)
+
+
+def fisheye_camera(view, resolution: int = FISHEYE_RESOLUTION):
+    """The 180-degree angular fisheye (square, ``resolution`` pixels across) at a view's eye."""
+    from raytrace.camera import Camera
+
+    return Camera(eye=view.eye, look_at=view.look_at, up=view.up, fov=180.0,
+                  resolution=(resolution, resolution), projection="angular")
+
+
+def fisheye_image(scene, sol, view, *, resolution: int = FISHEYE_RESOLUTION,
+                  samples: int = FISHEYE_SAMPLES, seed: int = 0):
+    """Render a view's 180-degree fisheye from the solution: ((n, n, 3) cd/m2, black outside
+    the circle; the camera)."""
+    from radiosity.results.render import scene_arrays
+    from raytrace.integrator import RenderSettings, render
+
+    cam = fisheye_camera(view, resolution)
+    img = render(scene_arrays(scene, sol), cam, RenderSettings(samples=samples, seed=seed)).image
+    img[~cam.inside()] = 0.0
+    return img, cam
+
+
+def write_fisheye_hdr(path, image, camera) -> None:
+    """Write ``image`` (h, w, 3) cd/m2 as a Radiance RGBE picture (flat scanlines) whose header
+    carries the camera's view (``VIEW= -vta ...`` for an angular fisheye), in Radiance's units:
+    RGB / 179, so a grey pixel reads back as the same luminance (Radiance weighs R, G, B by
+    0.265, 0.670, 0.065 rather than Rec. 709's 0.2126, 0.7152, 0.0722)."""
+    from pathlib import Path
+
+    from raytrace.atomic import atomic_write
+
+    img = np.maximum(np.asarray(image, dtype=np.float64), 0.0) / RADIANCE_EFFICACY
+    h, w, _ = img.shape
+    v = img.max(axis=2)
+    mant, expo = np.frexp(v)
+    scale = np.where(v > 1e-32, mant * 256.0 / np.where(v > 1e-32, v, 1.0), 0.0)
+    rgbe = np.zeros((h, w, 4), dtype=np.uint8)
+    rgbe[..., :3] = np.clip(img * scale[..., None], 0, 255).astype(np.uint8)
+    rgbe[..., 3] = np.where(v > 1e-32, expo + 128, 0).astype(np.uint8)
+    vt = "-vta" if camera.projection == "angular" else "-vtv"
+    hv = float(camera.fov)
+    vv = hv * h / w if camera.projection == "angular" else math.degrees(2 * math.atan(camera.tan_half_fov[1]))
+    fmt = lambda a: " ".join(f"{x:.9g}" for x in a)  # noqa: E731
+    head = (f"#?RADIANCE\nSOFTWARE= radiosity\nVIEW= {vt} -vp {fmt(camera.eye)} -vd {fmt(camera.forward)} "
+            f"-vu {fmt(camera.true_up)} -vh {hv:.9g} -vv {vv:.9g}\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n")
+    atomic_write(path, lambda tmp: Path(tmp).write_bytes(head.encode("ascii") + rgbe.tobytes()))
+
+
+# ---------------------------------------------------------------------------------------------
+# The report
+
+
+def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHER_RAYS) -> list:
+    """Per view, the `radiosity.results.grids.GridResult` of one sensor point at the eye with its
+    normal along the line of sight (the grids' own shadow rays and gather)."""
+    from radiosity.results.grids import evaluate_grids
+    from radiosity.scene.model import Grid
+
+    eps = 1e-4 * max(scene.unit_scale, 1e-3)
+    grids = []
+    for v in views:
+        f, r, u = look_at_basis(v.look_at - v.eye, v.up)
+        a, b = eps * r, eps * u  # a x b along f: the grid's normal is the line of sight
+        grids.append(Grid(name=v.name, spacing=eps, origin=v.eye - 0.5 * (a + b), u=a, v=b))
+    return evaluate_grids(replace(scene, grids=grids), sol, n_rays=n_rays, settings=settings)
+
+
+def views_report(scene, sol, settings=None, *, method: str = "cie117") -> dict:
+    """``views.NAME`` of report.json for every ``[[views]]`` entry: ``E_v`` (lux), ``E_ind``,
+    ``L_b`` (cd/m2), ``UGR`` (None where nothing is rated), ``sources``, ``left_out``,
+    ``outside``, ``position_index``; and ``DGP`` (with ``E_v_image``, ``glare_sources``) where
+    the scene has a ``[sky]``, else ``skipped``."""
+    from radiosity.results.grids import SceneRays
+    from radiosity.transport.luminaires import make_sources, point_irradiance
+
+    if not scene.views:
+        return {}
+    rays = SceneRays(sol)
+    sources = make_sources(scene)
+    shapes = [luminaire_shape(s, lum) for s, lum in zip(sources, scene.luminaires)]
+    points = eye_illuminance(scene, sol, scene.views, settings=settings,
+                             n_rays=max(EYE_GATHER_RAYS, getattr(settings, "rays", 0) or 0))
+    out = {}
+    for view in scene.views:
+        g = next((p for p in points if p.name == view.name), None)
+        f, _, u = look_at_basis(view.look_at - view.eye, view.up)
+        entry = {"E_v": None, "UGR": None}
+        if g is None or len(g.points) == 0:
+            entry["error"] = "the eye is inside a solid"
+            out[view.name] = entry
+            continue
+        E_v = float(g.illuminance[0])
+        eye = view.eye[None]
+        E_dir = sum(float(point_irradiance(s, eye, f[None], rays.engine, rays.offset)[0]
+                          * (s.color @ LUMINOUS)) for s in sources)
+        E_ind = max(E_v - E_dir, 0.0)
+
+        def visible(pos, eye=view.eye):
+            d = pos - eye
+            dist = np.linalg.norm(d, axis=1)
+            blocked = rays.engine.occluded(np.repeat(eye[None], len(pos), 0), d / dist[:, None],
+                                           dist * (1 - 1e-6) - rays.offset)
+            return ~np.asarray(blocked, bool)
+
+        res = ugr(sources, shapes, view.eye, f, u, E_ind / math.pi, method=method, visible=visible)
+        entry.update({"E_v": E_v, "E_dir": E_dir, "E_ind": E_ind, "L_b": E_ind / math.pi,
+                      "UGR": res.ugr, "position_index": method,
+                      "sources": [s.as_dict() for s in res.sources],
+                      "left_out": res.left_out, "outside": res.outside})
+        if scene.sky is not None:
+            img, cam = fisheye_image(scene, sol, view)
+            d = dgp(img, cam)
+            entry.update({"DGP": d.dgp, "E_v_image": d.E_v, "glare_sources": d.sources,
+                          "fisheye": {"resolution": cam.resolution[0], "samples": FISHEYE_SAMPLES}})
+        else:
+            entry["skipped"] = {"DGP": "the scene has no [sky]"}
+        out[view.name] = entry
+    return out
