@@ -31,8 +31,10 @@ DGP (Wienold and Christoffersen 2006, as evalglare 2.x computes it)
     DGP = 5.87e-5 E_v + 0.092 log10(1 + sum_s L_s^2 omega_s / (E_v^1.87 P_s^2)) + 0.159
 
 from a 180-degree angular fisheye (`raytrace.camera.Camera` with ``projection="angular"``,
-Radiance's -vta), capped at 1, times the low-light factor exp(0.024 E_v - 4) / (1 + exp(0.024
-E_v - 4)) below 1000 lux. E_v = sum L cos(theta) omega over the hemisphere in front of the eye.
+Radiance's -vta), capped at 1. The low-light factor exp(0.024 E_v - 4) / (1 + exp(0.024 E_v - 4))
+below 1000 lux (Wienold 2009, evalglare 1.03 to 2.x) is applied only with ``low_light=True``:
+the evalglare that pyradiance ships (3.x) no longer applies it, and the 2006 formula has none.
+E_v = sum L cos(theta) omega over the hemisphere in front of the eye.
 Glare-source pixels, by evalglare's default rule: luminance above 5 x the image's mean luminance
 (solid-angle weighted over the hemisphere), or above a fixed threshold in cd/m2 where one is
 given (evalglare's -b with a value over 100). Pixels closer than 0.1 rad to each other join
@@ -265,8 +267,8 @@ def evalglare_position_index(directions, forward, up) -> np.ndarray:
 
 @dataclass
 class DGPResult:
-    """dgp (low-light factor applied), E_v (lux, from the image), the threshold (cd/m2), the
-    low-light factor, and per glare source its luminance (cd/m2), solid angle (sr), position
+    """dgp, E_v (lux, from the image), the threshold (cd/m2), the low-light factor applied (1
+    unless asked for), and per glare source its luminance (cd/m2), solid angle (sr), position
     index and pixel count."""
 
     dgp: float
@@ -292,12 +294,14 @@ def _clusters(dirs: np.ndarray, angle: float) -> np.ndarray:
 
 
 def dgp(image, camera, *, threshold: float | None = None, factor: float = GLARE_THRESHOLD_FACTOR,
-        merge_angle: float = GLARE_MERGE_ANGLE, peak: float = GLARE_PEAK_LUMINANCE) -> DGPResult:
+        merge_angle: float = GLARE_MERGE_ANGLE, peak: float = GLARE_PEAK_LUMINANCE,
+        low_light: bool = False) -> DGPResult:
     """DGP of a fisheye image (see the module docstring for the rule).
 
     image : (h, w, 3) linear RGB, cd/m2 (Y by `LUMINOUS`), or (h, w) luminance, cd/m2
     camera : the `raytrace.camera.Camera` the image was taken with (an angular fisheye)
     threshold : fixed glare-source threshold, cd/m2 (None: ``factor`` x the mean luminance)
+    low_light : multiply by the low-light factor below 1000 lux (evalglare 2.x)
     """
     img = np.asarray(image, dtype=np.float64)
     L = img @ LUMINOUS if img.ndim == 3 else img
@@ -338,7 +342,7 @@ def dgp(image, camera, *, threshold: float | None = None, factor: float = GLARE_
         value += DGP_C2 * math.log10(1.0 + total / E_v ** DGP_EV_EXPONENT)
     value = min(value, 1.0)
     low = 1.0
-    if E_v < 1000.0:
+    if low_light and E_v < 1000.0:
         low = math.exp(0.024 * E_v - 4.0) / (1.0 + math.exp(0.024 * E_v - 4.0))
     return DGPResult(dgp=value * low, E_v=E_v, threshold=thr, low_light_factor=low, sources=sources)
 
@@ -404,7 +408,7 @@ def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHE
     grids = []
     for v in views:
         f, r, u = look_at_basis(v.look_at - v.eye, v.up)
-        a, b = eps * r, eps * u  # a x b along f: the grid's normal is the line of sight
+        a, b = eps * u, eps * r  # up x right = forward: the grid's normal is the line of sight
         grids.append(Grid(name=v.name, spacing=eps, origin=v.eye - 0.5 * (a + b), u=a, v=b))
     return evaluate_grids(replace(scene, grids=grids), sol, n_rays=n_rays, settings=settings)
 
