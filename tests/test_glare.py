@@ -243,40 +243,46 @@ def test_dgp_of_a_uniform_field_and_of_one_source_by_hand():
     assert 1.2 < s["p"] < 2.5  # Levin's fit about 25 deg off the line of sight, above it
 
 
-def _evalglare(hdr: Path) -> tuple[float, float]:
-    """(dgp, E_v) from Radiance's evalglare (pyradiance's build) on a picture."""
+def _evalglare(hdr: Path, *options) -> tuple[float, float, int]:
+    """(dgp, E_v, number of glare sources) from Radiance's evalglare (pyradiance's build, -d:
+    the detailed output) on a picture."""
     pyradiance = pytest.importorskip("pyradiance")
     pkg = Path(pyradiance.__file__).resolve().parent
     exe = pkg / "bin" / "evalglare"
     if not exe.is_file():
         pytest.skip("pyradiance has no evalglare")
     env = dict(os.environ, RAYPATH=os.pathsep.join([".", str(pkg / "lib")]))
-    out = subprocess.run([str(exe), "-d", str(hdr)], capture_output=True, text=True, env=env, timeout=60)
+    out = subprocess.run([str(exe), "-d", *options, str(hdr)], capture_output=True, text=True, env=env, timeout=60)
     assert out.returncode == 0, out.stderr
-    line = next(s for s in out.stdout.splitlines() if s.startswith("dgp,"))
+    lines = out.stdout.splitlines()
+    line = next(s for s in lines if s.startswith("dgp,"))
     values = [float(v) for v in line.split(":")[1].split()]
-    return values[0], values[2]
+    n_sources = int(next(s for s in lines if "No pixels" in s).split()[0])
+    return values[0], values[2], n_sources
 
 
 def test_dgp_matches_evalglare_on_the_same_image(tmp_path):
     """A synthetic fisheye (a window-like source above the line of sight, a small peak over
-    50,000 cd/m2 inside it, a source straight below the line of sight), written as a Radiance
+    50,000 cd/m2 inside it, a source straight below the line of sight, a dimmer one that only
+    the 5 x mean rule finds, not evalglare 3's default 2000 cd/m2), written as a Radiance
     picture with its -vta view: our DGP and E_v against evalglare's."""
     cam = _fisheye(160)
     d = cam.pixel_directions()
     az, el = np.degrees(np.arctan2(d[..., 0], d[..., 1])), np.degrees(np.arcsin(d[..., 2]))
-    L = np.full(az.shape, 250.0)
-    L[(az > 10) & (az < 40) & (el > 5) & (el < 35)] = 8000.0
+    L = np.full(az.shape, 100.0)
+    L[(az > 10) & (az < 40) & (el > 5) & (el < 35)] = 3000.0
     L[(np.abs(az - 22) < 1.5) & (np.abs(el - 17) < 1.5)] = 80000.0
-    L[(np.abs(az) < 4) & (el > -32) & (el < -24)] = 5000.0
+    L[(np.abs(az) < 4) & (el > -32) & (el < -22)] = 20000.0
+    L[(az > -60) & (az < -50) & (el > 10) & (el < 20)] = 1900.0  # over 5 x the mean, under 2000
     L[~cam.inside()] = 0.0
     img = np.repeat(L[..., None], 3, axis=2)  # grey: Radiance's and Rec. 709's weights agree
     glare.write_fisheye_hdr(tmp_path / "fe.hdr", img, cam)
-    ours = glare.dgp(img, cam)
-    assert len(ours.sources) == 3
-    dgp_eg, ev_eg = _evalglare(tmp_path / "fe.hdr")
-    assert ours.E_v == pytest.approx(ev_eg, rel=3e-3)
-    assert ours.dgp == pytest.approx(dgp_eg, abs=3e-3)
+    # the threshold rules: 5 x the mean luminance (-b 5) finds the dim source, 2000 cd/m2 not
+    for ours, options, n in ((glare.dgp(img, cam, factor=5.0), ("-b", "5"), 4), (glare.dgp(img, cam), (), 3)):
+        dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "fe.hdr", *options)
+        assert len(ours.sources) == n_eg == n
+        assert ours.E_v == pytest.approx(ev_eg, rel=3e-3)
+        assert ours.dgp == pytest.approx(dgp_eg, abs=2e-3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -353,7 +359,8 @@ def test_dgp_of_a_furnace_fisheye_by_hand_and_by_evalglare(write_scene, tmp_path
     low = math.exp(0.024 * res.E_v - 4) / (1 + math.exp(0.024 * res.E_v - 4))
     assert glare.dgp(img, cam, low_light=True).dgp == pytest.approx(res.dgp * low, rel=1e-12)
     glare.write_fisheye_hdr(tmp_path / "f.hdr", img, cam)
-    dgp_eg, ev_eg = _evalglare(tmp_path / "f.hdr")
+    dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "f.hdr")
+    assert n_eg == 0
     assert res.E_v == pytest.approx(ev_eg, rel=3e-3) and res.dgp == pytest.approx(dgp_eg, abs=2e-3)
     rep = glare.views_report(replace(scene, sky=object()), sol)["eye"]
     assert rep["DGP"] == pytest.approx(res.dgp, rel=0.02) and rep["E_v"] == pytest.approx(200.0, rel=0.02)

@@ -35,9 +35,10 @@ Radiance's -vta), capped at 1. The low-light factor exp(0.024 E_v - 4) / (1 + ex
 below 1000 lux (Wienold 2009, evalglare 1.03 to 2.x) is applied only with ``low_light=True``:
 the evalglare that pyradiance ships (3.x) no longer applies it, and the 2006 formula has none.
 E_v = sum L cos(theta) omega over the hemisphere in front of the eye.
-Glare-source pixels, by evalglare's default rule: luminance above 5 x the image's mean luminance
-(solid-angle weighted over the hemisphere), or above a fixed threshold in cd/m2 where one is
-given (evalglare's -b with a value over 100). Pixels closer than 0.1 rad to each other join
+Glare-source pixels, by the default rule of evalglare 3.x (the build pyradiance ships, 3.06):
+luminance above a fixed 2000 cd/m2; or, with ``factor`` (evalglare's -b with a value up to 100,
+whose 2.x default was 5), above ``factor`` x the image's mean luminance (solid-angle weighted
+over the hemisphere), the rule of Wienold and Christoffersen's paper. Pixels closer than 0.1 rad to each other join
 one source (single linkage, evalglare's search radius); pixels of a source at or above
 50,000 cd/m2 are split into sources of their own (evalglare's peak extraction). Each source's
 L_s is its solid-angle weighted mean luminance, omega_s its solid angle, P_s the position index
@@ -101,8 +102,8 @@ POSITION_INDEX_METHODS = ("cie117", "levin")
 
 #: DGP (Wienold and Christoffersen 2006; the coefficients evalglare 2.x uses)
 DGP_C1, DGP_C2, DGP_C3, DGP_EV_EXPONENT = 5.87e-5, 0.092, 0.159, 1.87
-#: evalglare's defaults: threshold factor on the mean luminance, merge radius (rad), peak limit
-GLARE_THRESHOLD_FACTOR = 5.0
+#: evalglare's defaults: the glare-source threshold (cd/m2; 3.x), merge radius (rad), peak limit
+GLARE_THRESHOLD = 2000.0
 GLARE_MERGE_ANGLE = 0.1
 GLARE_PEAK_LUMINANCE = 50000.0
 #: Radiance's luminous efficacy of its RGB unit (cd/m2 per unit radiance)
@@ -293,14 +294,15 @@ def _clusters(dirs: np.ndarray, angle: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def dgp(image, camera, *, threshold: float | None = None, factor: float = GLARE_THRESHOLD_FACTOR,
+def dgp(image, camera, *, threshold: float = GLARE_THRESHOLD, factor: float | None = None,
         merge_angle: float = GLARE_MERGE_ANGLE, peak: float = GLARE_PEAK_LUMINANCE,
         low_light: bool = False) -> DGPResult:
     """DGP of a fisheye image (see the module docstring for the rule).
 
     image : (h, w, 3) linear RGB, cd/m2 (Y by `LUMINOUS`), or (h, w) luminance, cd/m2
     camera : the `raytrace.camera.Camera` the image was taken with (an angular fisheye)
-    threshold : fixed glare-source threshold, cd/m2 (None: ``factor`` x the mean luminance)
+    threshold : fixed glare-source threshold, cd/m2 (used where ``factor`` is None)
+    factor : the threshold is ``factor`` x the mean luminance instead (evalglare 2.x: 5)
     low_light : multiply by the low-light factor below 1000 lux (evalglare 2.x)
     """
     img = np.asarray(image, dtype=np.float64)
@@ -315,7 +317,7 @@ def dgp(image, camera, *, threshold: float | None = None, factor: float = GLARE_
     valid = camera.inside() & (cos >= 0.0)
     E_v = float(np.sum((cos * omega * L)[valid]))
     mean = float(np.sum((omega * L)[valid]) / np.sum(omega[valid]))
-    thr = float(threshold) if threshold is not None else factor * mean
+    thr = float(threshold) if factor is None else float(factor) * mean
     glare = valid & (L > thr)
     iy, ix = np.nonzero(glare)
     gd, gl, gw = dirs[iy, ix], L[iy, ix], omega[iy, ix]
