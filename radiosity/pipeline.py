@@ -427,7 +427,7 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
         from radiosity.results.glare import views_report
 
         t1 = time.perf_counter()
-        views = views_report(scene, sol, settings)
+        views = views_report(scene, sol, settings, dim=dim)
         sol.summary["timings"]["views"] = time.perf_counter() - t1
     if not reused:
         write_solution(sol, out, t_start=t0)

@@ -224,22 +224,33 @@ def ugr(sources, shapes, eye, forward, up, background_luminance: float, *, metho
     pos = np.array([s.position for s, _ in rated], dtype=np.float64)
     v = pos - eye
     r = np.linalg.norm(v, axis=1)
-    p = position_index(v / r[:, None], forward, up, method)
+    p = position_index(v / np.maximum(r, 1e-300)[:, None], forward, up, method)
     seen = np.ones(len(rated), bool) if visible is None else np.asarray(visible(pos), bool)
+    ok = np.isfinite(p) & seen & (r > 0)
+    # toward the eye in each luminaire's frame; the intensity from each source's own table
+    # (grouped by table: `PointEmitter.candela` for many luminaires sharing one photometry)
+    frames = np.array([np.asarray(s.frame, dtype=np.float64) for s, _ in rated])
+    local = np.einsum("kij,kj->ki", frames, -v / np.maximum(r, 1e-300)[:, None])
+    intensity = np.zeros(len(rated))
+    area = np.zeros(len(rated))
+    groups = {}
     for k, (src, shape) in enumerate(rated):
-        if not (np.isfinite(p[k]) and seen[k] and r[k] > 0):
+        if ok[k]:
+            groups.setdefault((id(src.table), id(shape)), []).append(k)
+    for idx in groups.values():
+        idx = np.asarray(idx)
+        src, shape = rated[idx[0]]
+        colour = np.array([np.asarray(rated[k][0].color, dtype=np.float64) @ LUMINOUS for k in idx])
+        intensity[idx] = np.asarray(src.table.intensity_dir(local[idx]), dtype=np.float64) * colour
+        area[idx] = shape.projected_area(local[idx])
+    for k, (src, _) in enumerate(rated):
+        if not (ok[k] and area[k] > 0 and intensity[k] > 0):
             out.outside.append(src.name)
             continue
-        toward = -v[k] / r[k]  # from the luminaire to the eye
-        local = np.asarray(src.frame, dtype=np.float64) @ toward
-        area = float(shape.projected_area(local[None])[0])
-        intensity = float(src.intensity_toward(eye[None])[0] @ LUMINOUS)
-        if not (area > 0 and intensity > 0):
-            out.outside.append(src.name)
-            continue
-        out.sources.append(GlareSource(name=src.name, luminance=intensity / area,
-                                       solid_angle=area / r[k] ** 2, position_index=float(p[k]),
-                                       intensity=intensity, projected_area=area, distance=float(r[k])))
+        out.sources.append(GlareSource(name=src.name, luminance=float(intensity[k] / area[k]),
+                                       solid_angle=float(area[k] / r[k] ** 2), position_index=float(p[k]),
+                                       intensity=float(intensity[k]), projected_area=float(area[k]),
+                                       distance=float(r[k])))
     if out.sources:
         out.ugr = ugr_value([g.luminance for g in out.sources], [g.solid_angle for g in out.sources],
                             [g.position_index for g in out.sources], background_luminance)
@@ -400,9 +411,11 @@ def write_fisheye_hdr(path, image, camera) -> None:
 # The report
 
 
-def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHER_RAYS) -> list:
+def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHER_RAYS,
+                    dim: dict | None = None) -> list:
     """Per view, the `radiosity.results.grids.GridResult` of one sensor point at the eye with its
-    normal along the line of sight (the grids' own shadow rays and gather)."""
+    normal along the line of sight (the grids' own shadow rays and gather). views : `View`s whose
+    line of sight is not parallel to their up vector."""
     from radiosity.results.grids import evaluate_grids
     from radiosity.scene.model import Grid
 
@@ -412,26 +425,35 @@ def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHE
         f, r, u = look_at_basis(v.look_at - v.eye, v.up)
         a, b = eps * u, eps * r  # up x right = forward: the grid's normal is the line of sight
         grids.append(Grid(name=v.name, spacing=eps, origin=v.eye - 0.5 * (a + b), u=a, v=b))
-    return evaluate_grids(replace(scene, grids=grids), sol, n_rays=n_rays, settings=settings)
+    if not grids:
+        return []
+    return evaluate_grids(replace(scene, grids=grids), sol, n_rays=n_rays, settings=settings, dim=dim)
 
 
-def views_report(scene, sol, settings=None, *, method: str = "cie117") -> dict:
+def views_report(scene, sol, settings=None, *, method: str = "cie117", dim: dict | None = None) -> dict:
     """``views.NAME`` of report.json for every ``[[views]]`` entry: ``E_v`` (lux), ``E_ind``,
     ``L_b`` (cd/m2), ``UGR`` (None where nothing is rated), ``sources``, ``left_out``,
     ``outside``, ``position_index``; and ``DGP`` (with ``E_v_image``, ``glare_sources``) where
-    the scene has a ``[sky]``, else ``skipped``."""
+    the scene has a ``[sky]``, else ``skipped``. dim : the what-if dimming of `analyze --dim`."""
     from radiosity.results.grids import SceneRays
     from radiosity.transport.luminaires import make_sources, point_irradiance
 
     if not scene.views:
         return {}
     rays = SceneRays(sol)
-    sources = make_sources(scene)
+    sources = make_sources(scene, dim=dim)
     shapes = [luminaire_shape(s, lum) for s, lum in zip(sources, scene.luminaires)]
-    points = eye_illuminance(scene, sol, scene.views, settings=settings,
-                             n_rays=max(EYE_GATHER_RAYS, getattr(settings, "rays", 0) or 0))
-    out = {}
+    out, views = {}, []
     for view in scene.views:
+        try:
+            look_at_basis(view.look_at - view.eye, view.up)
+            views.append(view)
+        except ValueError:
+            out[view.name] = {"E_v": None, "UGR": None,
+                              "error": "the line of sight is parallel to the view's up vector"}
+    points = eye_illuminance(scene, sol, views, settings=settings, dim=dim,
+                             n_rays=max(EYE_GATHER_RAYS, getattr(settings, "rays", 0) or 0))
+    for view in views:
         g = next((p for p in points if p.name == view.name), None)
         f, _, u = look_at_basis(view.look_at - view.eye, view.up)
         entry = {"E_v": None, "UGR": None}
@@ -465,4 +487,4 @@ def views_report(scene, sol, settings=None, *, method: str = "cie117") -> dict:
         else:
             entry["skipped"] = {"DGP": "the scene has no [sky]"}
         out[view.name] = entry
-    return out
+    return {v.name: out[v.name] for v in scene.views}
