@@ -93,6 +93,9 @@ def test_luminous_size_key(write_scene):
     """
     scene = load_scene(write_scene(base.format(extra="luminous_size = [30, 120]")))
     assert scene.luminaires[0].luminous_size == pytest.approx((0.3, 1.2))
+    shape = glare.luminaire_shape(None, scene.luminaires[0])  # [w, l]: width along y, length x
+    assert (shape.kind, shape.length, shape.width) == ("rectangle", pytest.approx(1.2), pytest.approx(0.3))
+    assert shape.projected_area([[0, 0, -1]])[0] == pytest.approx(0.36)
     for bad in ("luminous_size = [30]", "luminous_size = [0, 120]", 'luminous_size = "big"'):
         with pytest.raises(InputError, match="luminous_size"):
             load_scene(write_scene(base.format(extra=bad)))
@@ -365,3 +368,48 @@ def test_dgp_of_a_furnace_fisheye_by_hand_and_by_evalglare(write_scene, tmp_path
     rep = glare.views_report(replace(scene, sky=object()), sol)["eye"]
     assert rep["DGP"] == pytest.approx(res.dgp, rel=0.02) and rep["E_v"] == pytest.approx(200.0, rel=0.02)
     assert rep["UGR"] is None  # no luminaires
+
+
+BRIGHT_PANEL = """
+[materials.w]
+reflectance = 0.5
+[materials.panel]
+reflectance = 0.0
+emittance = 30000
+[[surfaces]]
+box = { min = [0, 0, 0], max = [3, 3, 2.5] }
+material = "w"
+[[surfaces]]
+polygon = [[1.0, 1.0, 2.49], [1.0, 2.0, 2.49], [2.0, 2.0, 2.49], [2.0, 1.0, 2.49]]
+material = "panel"
+[solve]
+max_patch_area = 0.25
+max_element_area = 0.06
+[[views]]
+name = "eye"
+eye = [1.5, 0.3, 1.2]
+look_at = [1.5, 3.0, 1.2]
+"""
+
+
+def test_dgp_of_a_bright_panel_render_against_its_solid_angle_and_evalglare(write_scene, tmp_path):
+    """A luminous ceiling panel (emittance 30,000 lm/m2, no reflectance: L = E / pi = 9549 cd/m2)
+    above the line of sight: the one glare source of the fisheye render carries the panel's
+    L omega, omega its solid angle (integral of cos / r^2 over the panel, midpoint rule), and the
+    DGP equals evalglare's on the same picture."""
+    scene, sol = _solve(write_scene, BRIGHT_PANEL)
+    img, cam = glare.fisheye_image(scene, sol, scene.views[0], resolution=160, samples=4)
+    res = glare.dgp(img, cam)
+    (s,) = res.sources
+    k = 400
+    x, y = np.meshgrid(1.0 + (np.arange(k) + 0.5) / k, 1.0 + (np.arange(k) + 0.5) / k)
+    d = np.stack([x - 1.5, y - 0.3, np.full_like(x, 2.49 - 1.2)], axis=-1)
+    omega = np.sum(d[..., 2] / np.linalg.norm(d, axis=-1) ** 3) / k ** 2
+    # pixels the panel's edge crosses (over 2000 cd/m2 where half covered) join the source at
+    # a partial luminance: L omega is kept, omega grows by the edge's pixels
+    assert s["L"] * s["omega"] == pytest.approx(30000 / math.pi * omega, rel=0.01)
+    assert s["omega"] == pytest.approx(omega, rel=0.08) and s["L"] < 30000 / math.pi
+    glare.write_fisheye_hdr(tmp_path / "p.hdr", img, cam)
+    dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "p.hdr")
+    assert n_eg == 1 and res.E_v == pytest.approx(ev_eg, rel=3e-3)
+    assert res.dgp == pytest.approx(dgp_eg, abs=2e-3)
