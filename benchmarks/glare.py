@@ -103,7 +103,6 @@ def cie190_column(tmp: Path):
 def office_dgp(tmp: Path):
     from radiosity.pipeline import scene_settings, solve_scene
     from radiosity.scene.load import load_scene
-    from test_glare import _evalglare  # noqa: F401  (the same runner as the tests)
 
     import pyradiance
 
