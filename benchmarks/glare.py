@@ -32,6 +32,7 @@ import _common as C
 sys.path.insert(0, str(C.ROOT))
 sys.path.insert(0, str(C.ROOT / "tests"))
 
+from radiosity.results import dgp as D  # noqa: E402
 from radiosity.results import glare  # noqa: E402
 
 
@@ -123,13 +124,13 @@ def office_dgp(tmp: Path):
     rows, results = [], {}
     for n in (128, 256, 512):
         t0 = time.perf_counter()
-        img, cam = glare.fisheye_image(scene, sol, view, resolution=n, samples=4)
+        img, cam = D.fisheye_image(scene, sol, view, resolution=n, samples=4)
         t_render = time.perf_counter() - t0
         hdr = tmp / f"office_{n}.hdr"
-        glare.write_fisheye_hdr(hdr, img, cam)
+        D.write_fisheye_hdr(hdr, img, cam)
         for rule, kw, opts in (("2000 cd/m2", {}, ()), ("5 x mean", {"factor": 5.0}, ("-b", "5"))):
             t0 = time.perf_counter()
-            ours = glare.dgp(img, cam, **kw)
+            ours = D.dgp(img, cam, **kw)
             t_ours = time.perf_counter() - t0
             ref, t_eg = evalglare(hdr, *opts)
             results[(n, rule)] = ours.dgp

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from radiosity.results import dgp as D
 from radiosity.results import glare
 from radiosity.scene.photometry import LuminousShape, read_ies, read_ldt
 from raytrace.camera import Camera
@@ -227,20 +228,20 @@ def test_dgp_of_a_uniform_field_and_of_one_source_by_hand():
     cam = _fisheye(160)
     inside = cam.inside()
     L = np.where(inside, 300.0, 0.0)
-    res = glare.dgp(L, cam)
+    res = D.dgp(L, cam)
     E = math.pi * 300.0  # E_v of a uniform hemisphere
     assert res.E_v == pytest.approx(E, rel=2e-3) and res.sources == []
-    assert res.dgp == pytest.approx(glare.DGP_C1 * res.E_v + glare.DGP_C3, rel=1e-12)
+    assert res.dgp == pytest.approx(D.DGP_C1 * res.E_v + D.DGP_C3, rel=1e-12)
     # one bright patch above the line of sight: the formula with the patch's own L, omega, P
     d = cam.pixel_directions()
     az, el = np.degrees(np.arctan2(d[..., 0], d[..., 1])), np.degrees(np.arcsin(d[..., 2]))
     patch = inside & (np.abs(az - 15) < 6) & (np.abs(el - 20) < 6)
     L2 = np.where(patch, 20000.0, L)
-    res = glare.dgp(L2, cam)
+    res = D.dgp(L2, cam)
     (s,) = res.sources
     omega = cam.pixel_solid_angles()[patch].sum()
     assert s["omega"] == pytest.approx(omega) and s["L"] == pytest.approx(20000.0)
-    want = glare.DGP_C1 * res.E_v + glare.DGP_C3 + glare.DGP_C2 * math.log10(
+    want = D.DGP_C1 * res.E_v + D.DGP_C3 + D.DGP_C2 * math.log10(
         1 + 20000.0 ** 2 * omega / (res.E_v ** 1.87 * s["p"] ** 2))
     assert res.dgp == pytest.approx(min(want, 1.0), rel=1e-12)
     assert 1.2 < s["p"] < 2.5  # Levin's fit about 25 deg off the line of sight, above it
@@ -279,9 +280,9 @@ def test_dgp_matches_evalglare_on_the_same_image(tmp_path):
     L[(az > -60) & (az < -50) & (el > 10) & (el < 20)] = 1900.0  # over 5 x the mean, under 2000
     L[~cam.inside()] = 0.0
     img = np.repeat(L[..., None], 3, axis=2)  # grey: Radiance's and Rec. 709's weights agree
-    glare.write_fisheye_hdr(tmp_path / "fe.hdr", img, cam)
+    D.write_fisheye_hdr(tmp_path / "fe.hdr", img, cam)
     # the threshold rules: 5 x the mean luminance (-b 5) finds the dim source, 2000 cd/m2 not
-    for ours, options, n in ((glare.dgp(img, cam, factor=5.0), ("-b", "5"), 4), (glare.dgp(img, cam), (), 3)):
+    for ours, options, n in ((D.dgp(img, cam, factor=5.0), ("-b", "5"), 4), (D.dgp(img, cam), (), 3)):
         dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "fe.hdr", *options)
         assert len(ours.sources) == n_eg == n
         assert ours.E_v == pytest.approx(ev_eg, rel=3e-3)
@@ -347,6 +348,14 @@ def test_views_report_ugr_with_a_known_background(write_scene):
     assert rep["UGR"] == pytest.approx(want, abs=0.1)
     assert rep["left_out"] == ["bare"] and [s["name"] for s in rep["sources"]] == ["rated"]
     assert "DGP" not in rep and "sky" in rep["skipped"]["DGP"]
+    # the fisheye shows the rated luminaire (a render alone would not: it is a point) as the one
+    # glare source, with its L omega = I / r^2 and about its solid angle
+    img, cam = D.fisheye_image(scene, sol, scene.views[0], resolution=128, samples=1)
+    (s,) = D.dgp(img, cam).sources
+    assert s["L"] * s["omega"] == pytest.approx(1000 / r2, rel=1e-9)
+    assert s["omega"] == pytest.approx(omega, rel=0.1)
+    dark, _ = D.fisheye_image(scene, sol, scene.views[0], resolution=128, samples=1, luminaires=False)
+    assert D.dgp(dark, cam).sources == []
 
 
 def test_dgp_of_a_furnace_fisheye_by_hand_and_by_evalglare(write_scene, tmp_path):
@@ -355,13 +364,13 @@ def test_dgp_of_a_furnace_fisheye_by_hand_and_by_evalglare(write_scene, tmp_path
     factor where asked for);
     the report gives DGP only with a sky (a stand-in object here: the daylight module fills it)."""
     scene, sol = _solve(write_scene, ROOM.format(rho=0.5, lums=""))
-    img, cam = glare.fisheye_image(scene, sol, scene.views[0], resolution=64, samples=1)
-    res = glare.dgp(img, cam)
+    img, cam = D.fisheye_image(scene, sol, scene.views[0], resolution=64, samples=1)
+    res = D.dgp(img, cam)
     assert res.E_v == pytest.approx(200.0, rel=0.01) and res.sources == []
-    assert res.dgp == pytest.approx(glare.DGP_C1 * res.E_v + glare.DGP_C3, rel=1e-12)
+    assert res.dgp == pytest.approx(D.DGP_C1 * res.E_v + D.DGP_C3, rel=1e-12)
     low = math.exp(0.024 * res.E_v - 4) / (1 + math.exp(0.024 * res.E_v - 4))
-    assert glare.dgp(img, cam, low_light=True).dgp == pytest.approx(res.dgp * low, rel=1e-12)
-    glare.write_fisheye_hdr(tmp_path / "f.hdr", img, cam)
+    assert D.dgp(img, cam, low_light=True).dgp == pytest.approx(res.dgp * low, rel=1e-12)
+    D.write_fisheye_hdr(tmp_path / "f.hdr", img, cam)
     dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "f.hdr")
     assert n_eg == 0
     assert res.E_v == pytest.approx(ev_eg, rel=3e-3) and res.dgp == pytest.approx(dgp_eg, abs=2e-3)
@@ -398,8 +407,8 @@ def test_dgp_of_a_bright_panel_render_against_its_solid_angle_and_evalglare(writ
     L omega, omega its solid angle (integral of cos / r^2 over the panel, midpoint rule), and the
     DGP equals evalglare's on the same picture."""
     scene, sol = _solve(write_scene, BRIGHT_PANEL)
-    img, cam = glare.fisheye_image(scene, sol, scene.views[0], resolution=160, samples=4)
-    res = glare.dgp(img, cam)
+    img, cam = D.fisheye_image(scene, sol, scene.views[0], resolution=160, samples=4)
+    res = D.dgp(img, cam)
     (s,) = res.sources
     k = 400
     x, y = np.meshgrid(1.0 + (np.arange(k) + 0.5) / k, 1.0 + (np.arange(k) + 0.5) / k)
@@ -409,7 +418,7 @@ def test_dgp_of_a_bright_panel_render_against_its_solid_angle_and_evalglare(writ
     # a partial luminance: L omega is kept, omega grows by the edge's pixels
     assert s["L"] * s["omega"] == pytest.approx(30000 / math.pi * omega, rel=0.01)
     assert s["omega"] == pytest.approx(omega, rel=0.08) and s["L"] < 30000 / math.pi
-    glare.write_fisheye_hdr(tmp_path / "p.hdr", img, cam)
+    D.write_fisheye_hdr(tmp_path / "p.hdr", img, cam)
     dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "p.hdr")
     assert n_eg == 1 and res.E_v == pytest.approx(ev_eg, rel=3e-3)
     assert res.dgp == pytest.approx(dgp_eg, abs=2e-3)
