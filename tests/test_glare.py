@@ -307,6 +307,10 @@ max_element_area = 0.06
 name = "eye"
 eye = [0.5, 0.5, 1.2]
 look_at = [0.5, 3.0, 1.2]
+[[views]]
+name = "down"
+eye = [0.5, 0.5, 1.2]
+look_at = [0.5, 3.0, 0.2]
 """
 
 LUMS = """
@@ -335,7 +339,11 @@ def test_views_report_ugr_with_a_known_background(write_scene):
     own light; nothing is reflected); the luminaire's direct light at the eye is I cos / r^2.
     UGR by hand as in test_ugr_of_one_luminaire_by_hand (here T/R = H/R = 0.5: p = 2.91)."""
     scene, sol = _solve(write_scene, ROOM.format(rho=0.0, lums=LUMS))
-    rep = glare.views_report(scene, sol)["eye"]
+    both = glare.views_report(scene, sol)
+    rep = both["eye"]
+    # CIE 117's horizontal line of sight: a view looking down is rated as one looking ahead
+    assert both["down"]["UGR"] == pytest.approx(rep["UGR"], rel=1e-12)
+    assert both["down"]["line_of_sight"] == pytest.approx([0, 1, 0])
     r2 = 6.0
     # I cos / r^2 of both (the bare one is 2, 0.5, 1.2 m away); the eye point is lifted by the
     # grids' surface offset, hence 1e-4

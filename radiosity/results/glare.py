@@ -21,6 +21,9 @@ UGR (CIE 117-1995)
   from the vertical, degrees: p = exp(sigma ((35.2 - 0.31889 tau - 1.22 exp(-2 tau / 9)) 1e-3
   + sigma (21 + 0.26667 tau - 0.002963 tau^2) 1e-5))). Their gap over the table is measured by
   benchmarks/glare.py and bounded by tests/test_glare.py.
+* The line of sight is CIE 117's: horizontal, the view's direction projected on the plane
+  normal to the scene's up vector (a view looking down at a desk is rated looking ahead); the
+  fisheye of the DGP looks along the view itself, as evalglare's picture does.
 * L_b = E_ind / pi, cd/m2, E_ind = E_v - E_dir: the vertical illuminance at the eye (normal along
   the line of sight, from the sensor-grid machinery of `radiosity.results.grids`: shadow rays
   plus a gather of the solution) less the luminaires' straight direct light at the eye (their
@@ -246,18 +249,26 @@ def visible_from(rays, eye):
 # The report
 
 
+def line_of_sight(view, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(forward, right, up), unit (3,) each: CIE 117's horizontal line of sight, the view's
+    direction projected on the plane normal to the scene's ``up``. ValueError where the view
+    looks straight up or down."""
+    return look_at_basis(np.asarray(view.look_at - view.eye, dtype=np.float64) -
+                         (np.asarray(view.look_at - view.eye, dtype=np.float64) @ up) * up, up)
+
+
 def eye_illuminance(scene, sol, views, *, settings=None, n_rays: int = EYE_GATHER_RAYS,
                     dim: dict | None = None) -> list:
     """Per view, the `radiosity.results.grids.GridResult` of one sensor point at the eye with its
-    normal along the line of sight (the grids' own shadow rays and gather). views : `View`s whose
-    line of sight is not parallel to their up vector."""
+    normal along the horizontal line of sight (`line_of_sight`): the vertical illuminance, by
+    the grids' own shadow rays and gather. views : `View`s that do not look straight up or down."""
     from radiosity.results.grids import evaluate_grids
     from radiosity.scene.model import Grid
 
     eps = 1e-4 * max(scene.unit_scale, 1e-3)
     grids = []
     for v in views:
-        f, r, u = look_at_basis(v.look_at - v.eye, v.up)
+        f, r, u = line_of_sight(v, scene.up)
         a, b = eps * u, eps * r  # up x right = forward: the grid's normal is the line of sight
         grids.append(Grid(name=v.name, spacing=eps, origin=v.eye - 0.5 * (a + b), u=a, v=b))
     if not grids:
@@ -281,17 +292,17 @@ def views_report(scene, sol, settings=None, *, method: str = "cie117", dim: dict
     out, views = {}, []
     for view in scene.views:
         try:
-            look_at_basis(view.look_at - view.eye, view.up)
+            line_of_sight(view, scene.up)
             views.append(view)
         except ValueError:
             out[view.name] = {"E_v": None, "UGR": None,
-                              "error": "the line of sight is parallel to the view's up vector"}
+                              "error": "the view looks straight up or down: no horizontal line of sight"}
     points = eye_illuminance(scene, sol, views, settings=settings, dim=dim,
                              n_rays=max(EYE_GATHER_RAYS, getattr(settings, "rays", 0) or 0))
     for view in views:
         g = next((p for p in points if p.name == view.name), None)
-        f, _, u = look_at_basis(view.look_at - view.eye, view.up)
-        entry = {"E_v": None, "UGR": None}
+        f, _, u = line_of_sight(view, scene.up)
+        entry = {"E_v": None, "UGR": None, "line_of_sight": f.tolist()}
         if g is None or len(g.points) == 0:
             entry["error"] = "the eye is inside a solid"
             out[view.name] = entry

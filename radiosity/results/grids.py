@@ -162,7 +162,12 @@ def grid_points(grid, sol: Solution, up, rays: SceneRays, scene_path=None):
         ok = down.hit & ~down.backface & ~(upw.hit & upw.backface)
     else:
         ahead = rays.engine.intersect(pts + rays.offset * along, along)
-        ok = ~(ahead.hit & ahead.backface)
+        back = ahead.hit & ahead.backface
+        if rays.spec is not None:  # a pane has no inside: its back is no solid's (a glazed door)
+            from radiosity.transport.specular import PANE
+
+            back &= rays.spec.kind[rays.tri_elem[np.maximum(ahead.triangle, 0)]] != PANE
+        ok = ~back
     pts, index = pts[ok], index[ok]
     return pts, normal, (nu, nv), index, (origin, u, v)
 
