@@ -430,3 +430,20 @@ def test_dgp_of_a_bright_panel_render_against_its_solid_angle_and_evalglare(writ
     dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "p.hdr")
     assert n_eg == 1 and res.E_v == pytest.approx(ev_eg, rel=3e-3)
     assert res.dgp == pytest.approx(dgp_eg, abs=2e-3)
+
+
+def test_eye_in_front_of_the_back_of_a_pane_is_kept(write_scene):
+    """A pane (a one-sided polygon that transmits) facing away from the eye: the first surface
+    along the line of sight is its back, which is no solid's inside, so the eye is evaluated;
+    black self-luminous walls (100 lm/m2) give E_v = 100 lux less what the pane keeps out."""
+    scene, sol = _solve(write_scene, ROOM.format(rho=0.0, lums="""
+[materials.glass]
+transmittance = 0.9
+ior = 1.5
+[[surfaces]]
+polygon = [[0.1, 1.5, 0.1], [0.1, 1.5, 2.4], [2.9, 1.5, 2.4], [2.9, 1.5, 0.1]]
+material = "glass"
+"""))
+    assert np.dot(np.cross([0, 0, 2.3], [2.8, 0, 0]), [0, 1, 0]) > 0  # the pane faces +y: away
+    rep = glare.views_report(scene, sol)["eye"]
+    assert rep["E_v"] is not None and 50.0 < rep["E_v"] < 100.0
