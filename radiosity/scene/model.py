@@ -82,6 +82,7 @@ class Luminaire:
     intensity: float | None  # cd, for a bare point source
     photometry: Path | None
     distribution: object = None  # a candela table (Photometry) from an imported file (glTF spot)
+    luminous_size: tuple | None = None  # (width, length) metres: `luminous_size = [w, l]`
 
 
 @dataclass(frozen=True)
