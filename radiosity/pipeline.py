@@ -59,8 +59,14 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     timer = Timer()
     say = log or (lambda msg: None)
     check_budget(scene, settings)  # refuse a mesh out of memory's reach before any work
+    trace, beam_info = _caustic_beams(scene, settings, dim, timer)
+    if trace is not None:
+        say(f"caustic beams: {len(trace.beams)} beams, {len(trace.caustics)} caustic polygons")
     with timer.stage("meshing"):
-        mesh = build_mesh(scene, settings.max_patch_area, settings.max_element_area)
+        from radiosity.mesh.caustic_imprints import caustic_imprints
+
+        mesh = build_mesh(scene, settings.max_patch_area, settings.max_element_area,
+                          imprints=caustic_imprints(trace))
     say(f"meshed: {mesh.n_patches} patches, {mesh.n_elements} elements")
 
     ff = None
@@ -93,15 +99,18 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     sources = []
     direct_cached = []
     if scene.luminaires:
-        from radiosity.transport.luminaires import make_sources, scene_mirrors
+        from radiosity.transport.luminaires import make_sources
 
         with timer.stage("direct_light"):
             sources = make_sources(scene, dim=dim)
             per_source, direct_cached = _direct_per_source(mesh, sources, ff.hidden, use_cache,
-                                                           cache_folder, scene_mirrors(scene), spec)
+                                                           cache_folder, spec)
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
+    # the light by way of mirrors and panes: the caustic polygons' exact element averages
+    caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
+    direct = direct + caustic  # the first shot: straight and by way of specular surfaces
     emitters, emitter_info = _emitter_plan(scene, mesh, spec)
     emit_direct = None
     if emitters:
@@ -120,9 +129,11 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             state = Refinement(mesh=mesh, ff=ff, direct=direct, emit_direct=emit_direct,
                                result=result, H=H, B=B)
             refinement = state.run(settings, _RefinementPasses(
-                scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client), say)
+                scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client,
+                trace), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
+            caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -138,6 +149,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         passed = np.where(k == MIRROR, spec.specular[mesh.elem_patch], np.where(k == PANE, R0 + T0, 0.0))
         rho_kept = np.minimum(rho_e + passed[:, None], 1.0)
     balance = energy_balance(mesh.elem_area, emit_e, rho_kept, H, B, rowsum, visible, direct=direct)
+    direct = np.clip(direct - caustic, 0.0, None)  # Solution.direct: straight from the luminaires
+    if trace is not None:
+        beam_info["flux_lm"] = _caustic_flux(trace, sources)
     if sources:
         balance["luminaires_lm"] = float(sum(s.flux() @ LUMINOUS for s in sources))  # emitters' lm
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
@@ -162,34 +176,84 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         "emitters": emitter_info,
         "luminaires": [{"name": s.name, "lumens": s.lumens, "scale": s.scale.tolist(),
                         "direct_cached": c} for s, c in zip(sources, direct_cached)],
+        "caustic_beams": beam_info,
         "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
                    + (["wallace_passes"] if "mirror_passes" in ff.stats else [])
                    + (["direct_light"] if sources else [])
+                   + (["caustic_beams"] if trace is not None else [])
                    + (["emitter_light"] if emitters else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
-                   "skipped": _skipped(scene, emitter_info)},
+                   "skipped": _skipped(scene, emitter_info, beam_info)},
         "timings": timer.stages,
     }
-    return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
-                    irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
-                    normal=mesh.elem_normal, centroid=mesh.elem_centroid,
-                    surface_id=mesh.elem_surface, material_id=mesh.elem_material,
-                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
+    sol = Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
+                   irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
+                   normal=mesh.elem_normal, centroid=mesh.elem_centroid,
+                   surface_id=mesh.elem_surface, material_id=mesh.elem_material,
+                   patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
+                   caustic=caustic @ LUMINOUS)
+    if trace is not None:
+        sol.outputs["caustics.vtp"] = _caustics_writer(trace, sources)
+    return sol
 
 
-def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(), spec=None):
+def _caustic_beams(scene, settings, dim, timer):
+    """Beam tracing of caustic polygons (radiosity.transport.beams) from the luminaires:
+    (BeamTrace or None, the summary's "caustic_beams" record)."""
+    from radiosity.transport.beams import plan_beams
+    from radiosity.transport.luminaires import make_sources
+
+    sources = make_sources(scene, dim=dim) if scene.luminaires else []
+    t0 = time.perf_counter()
+    trace, reason = plan_beams(scene, sources, settings.specular_depth, settings.specular_threshold)
+    if trace is None:
+        return None, {"method": "none", "reason": reason}
+    timer.stages["caustic_beams"] = time.perf_counter() - t0
+    return trace, {"method": "beams", "beams": len(trace.beams), "polygons": len(trace.caustics),
+                   "depth": settings.specular_depth, "threshold": settings.specular_threshold}
+
+
+def _element_caustic(mesh, trace, sources, hidden, timer) -> np.ndarray:
+    """(ne, 3) lux, the caustic polygons' exact element averages times each source's scale."""
+    out = np.zeros((mesh.n_elements, 3))
+    if trace is None:
+        return out
+    from radiosity.transport.caustic_output import element_caustic
+
+    with timer.stage("caustic_beams"):
+        for src, h in zip(sources, element_caustic(mesh, trace, hidden)):
+            out += h[:, None] * src.scale[None, :]
+    return out
+
+
+def _caustic_flux(trace, sources) -> float:
+    """The luminous flux (lm) the caustic polygons receive, each source's scale included."""
+    from radiosity.transport.caustic_output import caustic_flux
+
+    flux = caustic_flux(trace)
+    scale = np.array([float(s.scale @ LUMINOUS) for s in sources])
+    return float(sum(f * scale[c.beam.light] for f, c in zip(flux, trace.caustics)))
+
+
+def _caustics_writer(trace, sources):
+    """writer(tmp, run_id) of OUT/caustics.vtp (radiosity.transport.caustic_output)."""
+    from radiosity.transport.caustic_output import write_caustics_vtp
+
+    scale = [float(s.scale @ LUMINOUS) for s in sources]
+    return lambda tmp, run_id: write_caustics_vtp(tmp, trace, scale, run_id)
+
+
+def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, spec=None):
     """Each luminaire's direct irradiance on the elements, (ne,) lux before dimming and colour,
-    from the cache where the mesh and the luminaire's placement and photometry are unchanged."""
+    from the cache where the mesh and the luminaire's placement and photometry are unchanged.
+    Straight light only (a pane shadows like any surface): what reaches a surface by way of
+    mirrors and panes is the beam tracer's (radiosity.transport.beams)."""
     import hashlib
 
     from radiosity.transport.luminaires import element_direct
     from radiosity.transport.specular import PANE
 
-    digest = ff_cache.mesh_digest(mesh)
-    if spec is not None and np.any(spec.kind == PANE):
-        digest += ":panes:" + hashlib.sha256(np.concatenate([spec.kind, spec.ior, spec.transmittance]).tobytes()).hexdigest()
-    if mirrors:
-        digest += ":mirrors:" + hashlib.sha256(repr([(p.tolist(), s) for p, _, s in mirrors]).encode()).hexdigest()
+    digest = ff_cache.mesh_digest(mesh) + ":straight"
     out, cached, missing = [None] * len(sources), [False] * len(sources), []
     for i, src in enumerate(sources):
         key = hashlib.sha256(f"direct-v{ff_cache.CACHE_VERSION}:{digest}:{src.identity}".encode()).hexdigest()
@@ -203,18 +267,8 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
 
         triangles, tri_patch = mesh.patch_triangles()
         engine = Intersector(triangles)
-        visibility, skip = None, None
-        if spec is not None and np.any(spec.kind == PANE):
-            from functools import partial
-
-            from radiosity import tolerances
-            from radiosity.transport.specular import transmission
-
-            visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, spec,
-                                 offset=tolerances.SURFACE_OFFSET * mesh.diagonal)
-            skip = spec.kind[mesh.elem_patch] == PANE
-        computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden,
-                                  mirrors=mirrors, visibility=visibility, skip=skip)
+        skip = spec.kind[mesh.elem_patch] == PANE if spec is not None else None
+        computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden, skip=skip)
         for (i, key), h in zip(missing, computed):
             out[i] = h
             if use_cache:
@@ -323,21 +377,20 @@ class _RefinementPasses:
     rho_m: np.ndarray
     emit_m: np.ndarray
     client: object = None  # a dask client: the new rows run on its cluster, as the first rows did
+    trace: object = None   # the caustic beams (radiosity.transport.beams.BeamTrace), or None
 
     def form_factors(self, sub):
         return compute_form_factors(sub, self.settings, backend=self.backend, workers=self.workers,
                                     gl=self.gl, specular=self.spec, client=self.client)
 
     def direct(self, sub, hidden):
+        """Straight and caustic light on the new elements (the solve's first shot)."""
         out = np.zeros((sub.n_elements, 3))
         if self.sources:
-            from radiosity.transport.luminaires import scene_mirrors
-
-            per, _ = _direct_per_source(sub, self.sources, hidden, False, None,
-                                        scene_mirrors(self.scene), self.spec)
+            per, _ = _direct_per_source(sub, self.sources, hidden, False, None, self.spec)
             for src, h in zip(self.sources, per):
                 out += h[:, None] * src.scale[None, :]
-        return out
+        return out + _element_caustic(sub, self.trace, self.sources, hidden, Timer())
 
     def emitter_direct(self, sub, hidden):
         return _emitter_direct_cached(sub, self.emitters, hidden, False, None)[0]
@@ -347,8 +400,10 @@ class _RefinementPasses:
                              emit_direct)
 
 
-def _skipped(scene, emitter_info=None) -> dict:
+def _skipped(scene, emitter_info=None, beam_info=None) -> dict:
     skipped = {}
+    if beam_info is not None and beam_info.get("method") == "none":
+        skipped["caustic_beams"] = beam_info["reason"]
     if emitter_info is not None and emitter_info.get("method") != "shadow_rays":
         skipped["emitter_light"] = emitter_info.get("reason", "")
     if not scene.luminaires:
@@ -377,6 +432,8 @@ def scene_digest(scene) -> str:
 def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> None:
     """OUT/solution.vtp, OUT/solution.npz, OUT/summary.json, replaced as one set stamped with one
     run id (`Solution.save`); the export is timed in the summary (written last)."""
+    from pathlib import Path
+
     from radiosity.results.export import file_writer
 
     def write_vtp(tmp, run_id):
@@ -386,7 +443,10 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
         if t_start is not None:
             sol.summary["timings"]["total"] = time.perf_counter() - t_start
 
-    sol.save(out_dir, also={"solution.vtp": write_vtp})
+    sol.save(out_dir, also={"solution.vtp": write_vtp, **sol.outputs})
+    stale = Path(out_dir) / "caustics.vtp"
+    if "caustics.vtp" not in sol.outputs and stale.is_file():
+        stale.unlink()  # an earlier run's caustic polygons are not this solution's
 
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,

@@ -99,14 +99,31 @@ def _fan(vertices, corners):
     return vertices[tris[order]], ids[order]
 
 
-def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> Mesh:
+def scene_polygons(scene: Scene) -> list:
+    """The polygons the mesher meshes, in the order of the mesh's ``patch_polygon`` numbers:
+    [(surface index, polygon (k, 3) m, material index)] (a mesh file's triangles merged into
+    parallelograms where they pair up)."""
+    return [(s.index, p, m) for s, polys in zip(scene.surfaces, _per_surface(scene)) for p, m in polys]
+
+
+def _per_surface(scene: Scene) -> list:
+    return [merge_parallelograms(s.polygons, s.material_ids) if s.kind == "mesh"
+            else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
+
+
+def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float, *,
+               imprints: dict | None = None) -> Mesh:
     """Mesh every surface of ``scene``: patches <= max_patch_area, elements <= max_element_area
-    (both m2; elements are never larger than their patch)."""
+    (both m2; elements are never larger than their patch).
+
+    imprints : {polygon number (see `scene_polygons`): (m, 2, 3) float64 segments in metres
+        lying in that polygon's plane}, extra lines to become patch and element boundaries (the
+        edges of the beam tracer's caustic polygons, `radiosity.mesh.caustic_imprints`)."""
     max_element_area = min(max_element_area, max_patch_area)
+    imprints = imprints or {}
     out = MeshBuilder()
     polygon_index = 0
-    per_surface = [merge_parallelograms(s.polygons, s.material_ids) if s.kind == "mesh"
-                   else list(zip(s.polygons, s.material_ids.tolist())) for s in scene.surfaces]
+    per_surface = _per_surface(scene)
     edges = np.array([[p[k], p[(k + 1) % len(p)]] for polys in per_surface for p, _ in polys
                       for k in range(len(p))])
     edge_box = (edges.min(axis=1), edges.max(axis=1))
@@ -116,6 +133,10 @@ def build_mesh(scene: Scene, max_patch_area: float, max_element_area: float) -> 
         for poly, mid in polygons:
             grid = len(poly) == 4 and is_parallelogram(poly)
             inplane, tol = inplane_edges(poly, edges, min_imprint, contact, edge_box)
+            if polygon_index in imprints:
+                extra = imprints[polygon_index]
+                extra = extra[np.linalg.norm(extra[:, 1] - extra[:, 0], axis=1) >= min_imprint]
+                inplane = np.concatenate([inplane.reshape(-1, 2, 3), extra])
             frame = plane_frame(poly)
             outline = to_plane(poly, frame)
             pieces = clip_segments(outline, to_plane(inplane, frame), tol) if len(inplane) else []

@@ -1,9 +1,11 @@
 """Sensor grids, illuminance statistics and reports: what `radiosity analyze` writes.
 
-Illuminance at a sensor point = direct + indirect:
+Illuminance at a sensor point = direct + caustic + indirect:
 - direct: luminaires by shadow rays (exact point-source law I cos / d^2, the
   `raytrace.emitters.PointEmitter` the solve and the renderer evaluate), emitting surfaces by
   stratified shadow rays to points on their `raytrace.emitters.AreaEmitter` (soft shadows);
+- caustic: the luminaires' light by way of planar mirrors and panes, from the beams of
+  `radiosity.transport.beams` (`caustic_at_points`: the image source's law inside each beam);
 - indirect: gathered from the solution with stratified cosine-weighted rays from the point,
   each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E).
 
@@ -228,9 +230,9 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         specular path is followed: neither the gathers' ray trees nor the luminaires' mirror
         images.
     """
-    from radiosity.transport.luminaires import (area_irradiance, element_emitter, image_irradiance,
-                                                make_sources, point_irradiance, scene_mirrors,
-                                                stratified_emitter_points)
+    from radiosity.transport.beams import caustic_at_points, plan_beams
+    from radiosity.transport.luminaires import (area_irradiance, element_emitter, make_sources,
+                                                point_irradiance, stratified_emitter_points)
 
     if not scene.grids:
         return []
@@ -241,7 +243,7 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     rays = SceneRays(sol, spec)
     visibility = rays.visibility()
     sources = make_sources(scene, dim=dim)
-    mirrors = scene_mirrors(scene) if depth >= 1 else []
+    trace, _ = plan_beams(scene, sources, depth, threshold)  # the light by way of mirrors and panes
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
     out = []
@@ -250,17 +252,18 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         normals = np.tile(normal, (len(pts), 1))
         direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset,
                                  visibility=visibility)
-        for src in sources:
-            h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=visibility)
-            if mirrors:
-                h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset,
-                                         visibility=visibility)
-            direct += h[:, None] * src.color
+        caustic = np.zeros_like(direct)
+        via = caustic_at_points(trace, pts, normals, rays.engine, rays.offset) if trace is not None else None
+        for i, src in enumerate(sources):
+            # straight: a pane shadows like any surface; its light is in the beams
+            direct += point_irradiance(src, pts, normals, rays.engine, rays.offset)[:, None] * src.color
+            if via is not None:
+                caustic += via[i][:, None] * src.color
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
                                    specular_threshold=threshold)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
                               indirect=indirect, shape=shape, index=index, axes=axes,
-                              dropped=int(shape[0] * shape[1] - len(pts))))
+                              dropped=int(shape[0] * shape[1] - len(pts)), caustic=caustic))
     return out
 
 

@@ -61,6 +61,9 @@ class Solution:
     hanging: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     summary: dict = field(default_factory=dict)
     caustic: np.ndarray | None = None
+    #: files written with the solution set, not kept in solution.npz: {name: writer(tmp, run_id)}
+    #: (OUT/caustics.vtp, radiosity.transport.caustic_output)
+    outputs: dict = field(default_factory=dict, repr=False, compare=False)
 
     ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
               "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",

@@ -29,7 +29,7 @@ import numpy as np
 from radiosity import tolerances
 from radiosity.errors import InputError
 from raytrace.emitters import AreaEmitter, Isotropic, PointEmitter
-from radiosity.scene.geometry import inside_planar_polygon, subtriangle_centroids
+from radiosity.scene.geometry import subtriangle_centroids
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -157,12 +157,13 @@ def uncovered_weights(points, normals, intersector, offset: float, k: int) -> np
     return w.ravel()
 
 
-def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mirrors=(),
-                   visibility=None, skip=None) -> np.ndarray:
-    """Direct irradiance of each source on each element, averaged over sample points, including
-    the light reflected once by planar ``mirrors`` (see `image_irradiance`).
+def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2,
+                   skip=None) -> np.ndarray:
+    """Direct irradiance of each source on each element, averaged over sample points: the
+    straight light only, every surface (a pane too) casting its shadow. The light by way of
+    planar mirrors and panes is the beam tracer's caustic polygons (radiosity.transport.beams),
+    exact element averages, one path per light.
 
-    visibility : shadow rays through panes (radiosity.transport.specular.transmission), or None
     skip : (ne,) bool, elements that take no direct light (panes: what reaches a pane passes
         through it, and is counted where it lands)
     Returns (n_sources, ne) float64 lux, before each source's scale (dimming x colour).
@@ -173,10 +174,7 @@ def element_direct(mesh, sources, intersector, hidden, *, per_side: int = 2, mir
     out = np.zeros((len(sources), mesh.n_elements))
     weights = uncovered_weights(pts, normals, intersector, offset, k)
     for i, src in enumerate(sources):
-        h = point_irradiance(src, pts, normals, intersector, offset, visibility=visibility)
-        if mirrors:
-            h = h + image_irradiance(src, pts, normals, mirrors, intersector, offset,
-                                     visibility=visibility)
+        h = point_irradiance(src, pts, normals, intersector, offset)
         h = (h * weights).reshape(-1, k).sum(axis=1)
         out[i] = np.where(hidden | (skip if skip is not None else False), 0.0, h)
     return out
@@ -252,54 +250,3 @@ def shadowed_kernel(points, normals, targets, target_normals, intersector, offse
             seen[bi, ki] *= _visible(intersector, visibility, p[bi], v[bi, ki],
                                      dist[bi, ki] * (1 - 1e-6) - offset)
         yield s, g, seen
-
-
-def scene_mirrors(scene) -> list:
-    """Planar mirrors of the scene for image sources: [(polygon (k, 3) m, unit normal, specular Y)]."""
-    from radiosity.scene.geometry import polygon_normal_area
-    from radiosity.transport.specular import MIRROR, material_kinds
-    from raytrace.optics.colour import LUMINOUS
-
-    kind = material_kinds(scene.materials)[0]
-    out = []
-    for s in scene.surfaces:
-        for poly, mid in zip(s.polygons, s.material_ids):
-            if kind[mid] == MIRROR:
-                n, _ = polygon_normal_area(poly)
-                out.append((np.asarray(poly, float), n, float(scene.materials[mid].specular @ LUMINOUS)))
-    return out
-
-
-def image_irradiance(source: PointEmitter, points, normals, mirrors, intersector, offset: float, *,
-                     visibility=None) -> np.ndarray:
-    """Direct irradiance (m,) lux at points by way of one reflection in each planar mirror: the
-    image source behind the mirror (`raytrace.emitters.PointEmitter.mirrored`, evaluated by
-    its own `illuminate_white`), weighted by the mirror's specular reflectance, seen only
-    through the mirror's outline, both legs of the path shadowed (Wallace et al.'s virtual
-    sources)."""
-    out = np.zeros(len(points))
-    for poly, n, s in mirrors:
-        d_l = (source.position - poly[0]) @ n
-        if d_l <= 0:
-            continue  # the luminaire is behind this mirror
-        image = source.mirrored(poly[0], n)
-        sr = image.illuminate_white(points, normals, offset)
-        d_p = (sr.origins - poly[0]) @ n
-        ok = sr.valid & (d_p > 0)
-        if not ok.any():
-            continue
-        v = image.position - sr.origins
-        t = d_p / (d_p + d_l)
-        x = sr.origins + t[:, None] * v  # where the path meets the mirror's plane
-        ok &= inside_planar_polygon(x, poly, n)
-        idx = np.nonzero(ok)[0]
-        if len(idx) == 0:
-            continue
-        xm = x[idx] + offset * n
-        start = sr.origins[idx]
-        leg1 = xm - start
-        seen = _visible(intersector, visibility, start, leg1, np.linalg.norm(leg1, axis=1) - offset)
-        leg2 = source.position - xm
-        seen = seen * _visible(intersector, visibility, xm, leg2, np.linalg.norm(leg2, axis=1) * (1 - 1e-7))
-        out[idx] += seen * s * sr.irradiance[idx, 0]
-    return out
