@@ -173,10 +173,11 @@ preset = "draft"
     report = json.loads((out / "report.json").read_text())
     st = report["grids"]["workplane"]
     rows = list(csv.DictReader((out / "grids" / "workplane.csv").open()))
-    assert list(rows[0]) == ["x", "y", "z", "illuminance", "direct", "indirect"]
+    assert list(rows[0]) == ["x", "y", "z", "illuminance", "direct", "indirect", "caustic"]
     E = np.array([float(r["illuminance"]) for r in rows])
     d = np.array([float(r["direct"]) for r in rows])
     i = np.array([float(r["indirect"]) for r in rows])
+    assert all(float(r["caustic"]) == 0 for r in rows)   # no mirror or pane here
     assert np.allclose(E, d + i, rtol=1e-5)
     assert st["points"] == len(rows) == 25
     assert st["E_avg"] == pytest.approx(E.mean(), rel=1e-5)
@@ -280,7 +281,7 @@ def test_grid_ray_trees_follow_the_solve_settings(write_scene):
     # so the difference is the depth's alone: 0.8 % measured; 0 if the depth were fixed)
     gain = grid[4].indirect[:, 1].mean() / grid[1].indirect[:, 1].mean() - 1
     assert gain > 0.004, gain
-    assert grid[1].direct[:, 1].mean() > grid[0].direct[:, 1].mean()  # the mirror images
+    assert grid[1].caustic[:, 1].mean() > 0 == grid[0].caustic[:, 1].max()  # the mirror images
     # the threshold prunes: one above every branch's weight is depth 0's gather
     (cut,) = evaluate_grids(scene, sol, n_rays=64, settings=replace(st, specular_threshold=0.95))
     np.testing.assert_allclose(cut.indirect, grid[0].indirect, rtol=1e-9)

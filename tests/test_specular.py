@@ -113,12 +113,17 @@ intensity = 100
     pts, k = element_points(mesh)
     image = L * np.array([-1, 1, 1])
     d1 = pts - L
-    d2 = pts - image
-    e = 100 * (L[2] / np.linalg.norm(d1, axis=1) ** 3 + 0.9 * image[2] / np.linalg.norm(d2, axis=1) ** 3)
-    # the path to the image crosses x = 0 at height z <= 2 for every floor point here
-    exact = e.reshape(-1, k).mean(axis=1)
+    # straight light in Solution.direct: the element average of I cos / d^2 over 2 x 2 points
+    exact = (100 * L[2] / np.linalg.norm(d1, axis=1) ** 3).reshape(-1, k).mean(axis=1)
     got = sol.direct[:, 1]
     assert np.all(np.abs(got[fl] / exact[fl] - 1) < 0.005)
+    # by way of the mirror in Solution.caustic (the beam tracer's exact element averages): the
+    # path to the image crosses x = 0 at height z <= 2 for every floor point here, so a fine
+    # midpoint rule (8 x 8 points) of 0.9 I cos / d^2 from the image is the reference
+    fine, kf = element_points(mesh, 8)
+    via = (0.9 * 100 * image[2] / np.linalg.norm(fine - image, axis=1) ** 3).reshape(-1, kf).mean(axis=1)
+    assert np.all(np.abs(sol.caustic[fl] / via[fl] - 1) < 0.005)
+    np.testing.assert_allclose(sol.irradiance[fl, 1], got[fl] + sol.caustic[fl], rtol=1e-9)
 
 
 def test_pane_passes_fresnel_weighted_light(write_scene):

@@ -188,6 +188,10 @@ def trace_beams(polygons: list[Polygon], sources: list, *, depth: int, threshold
         return BeamTrace(polygons, beams, caustics, len(sources), names)
     scale = max(float(np.ptp(np.concatenate([p.points for p in polygons]), axis=0).max()), 1e-9)
     eps = 1e-9 * scale
+    k = max(len(p.points) for p in polygons)
+    pad = np.stack([np.concatenate([p.points, np.repeat(p.points[-1:], k - len(p.points), axis=0)])
+                    for p in polygons])  # (n, k, 3): every polygon's corners, the last repeated
+    scene = (polygons, pad, eps)
     todo = []
     for li, src in enumerate(sources):
         for win in polygons:
@@ -196,14 +200,14 @@ def trace_beams(polygons: list[Polygon], sources: list, *, depth: int, threshold
             side = _side(src, win)
             if side == 0 or (win.kind == MIRROR and side < 0):  # a mirror's back reflects nothing
                 continue
-            region = _seen_window(src, win, polygons, eps)
+            region = _seen_window(src, win, scene)
             if region is None:
                 continue
             todo += _spawn(Beam(src, win, region, (), li), win, region, threshold)
     while todo:
         beam = todo.pop()
         beams.append(beam)
-        for poly, lit, front in _propagate(beam, polygons, eps):
+        for poly, lit, front in _propagate(beam, scene):
             if front and poly.kind != PANE:
                 caustics.append(Caustic(poly, lit, beam))
             if beam.depth < depth and poly.kind != DIFFUSE and (front or poly.kind == PANE):
@@ -330,29 +334,32 @@ def _shadow_of(src, poly: Polygon, planes: list, win: Polygon, eps: float):
     return g if g.area > 0 else None
 
 
-def _seen_window(src, win: Polygon, polygons: list, eps: float):
+def _seen_window(src, win: Polygon, scene):
     """The part of ``win`` the source lights directly: its outline less the projections of
-    the polygons between the source and it; None if nothing."""
+    the polygons between the source and it; None if nothing. scene: (polygons, their padded
+    corners (n, k, 3), eps m)."""
+    _, _, eps = scene
     region = win.outline
     frustum = _frustum(src, win, region)
     side = _side(src, win)
     upstream = [(win.points[0], side * win.normal)] + frustum
-    shadows = [s for p in _near(polygons, upstream, eps) if p.index != win.index
+    shadows = [s for p in _near(scene, upstream) if p.index != win.index
                and (s := _shadow_of(src, p, upstream, win, eps)) is not None]
     if shadows:
         region = region.difference(shapely.union_all(shadows))
     return _polygonal(region, SLIVER_AREA * win.outline.area)
 
 
-def _propagate(beam: Beam, polygons: list, eps: float):
+def _propagate(beam: Beam, scene):
     """What the beam reaches first: yields (polygon, its lit part as shapely in the polygon's
     own frame, whether it is lit on its front)."""
+    eps = scene[2]
     win, src = beam.window, beam.source
     side = _side(src, win)
     down = [(win.points[0], -side * win.normal)] + _frustum(src, win, beam.region)
     min_area = SLIVER_AREA * win.outline.area
     cands = []
-    for p in _near(polygons, down, eps):
+    for p in _near(scene, down):
         if p.index == win.index:
             continue
         s = _shadow_of(src, p, down, win, eps)
@@ -436,13 +443,13 @@ def travel(src, x: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1)[:, None]
 
 
-def _near(polygons: list, planes: list, eps: float) -> list:
+def _near(scene, planes: list) -> list:
     """The polygons not wholly outside one of the half-spaces (a quick cull before clipping)."""
-    out = []
-    for p in polygons:
-        if all(np.any((p.points - o) @ n > eps) for o, n in planes):
-            out.append(p)
-    return out
+    polygons, pad, eps = scene
+    keep = np.ones(len(polygons), dtype=bool)
+    for o, n in planes:
+        keep &= np.any((pad - o) @ n > eps, axis=1)
+    return [polygons[i] for i in np.nonzero(keep)[0]]
 
 
 def _polygonal(g, min_area: float):

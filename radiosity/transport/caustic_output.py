@@ -35,12 +35,20 @@ def triangles_of(geom) -> np.ndarray:
     """(t, 3, 2) float64 triangles covering a shapely polygonal geometry (holes respected)."""
     if geom is None or geom.is_empty:
         return np.zeros((0, 3, 2))
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(geom))
-    tris = tris[shapely.area(tris) > 0]
+    return triangles_of_many(np.array([geom], dtype=object))[0]
+
+
+def triangles_of_many(geoms: np.ndarray):
+    """Triangles covering each of an array (k,) of shapely polygonal geometries: ((t, 3, 2)
+    float64, (t,) int64 the geometry each belongs to)."""
+    cdt = shapely.constrained_delaunay_triangles(geoms)
+    tris, owner = shapely.get_parts(cdt, return_index=True)
+    keep = shapely.area(tris) > 0
+    tris, owner = tris[keep], owner[keep]
     if len(tris) == 0:
-        return np.zeros((0, 3, 2))
+        return np.zeros((0, 3, 2)), np.zeros(0, dtype=np.int64)
     coords = shapely.get_coordinates(shapely.get_exterior_ring(tris)).reshape(len(tris), 4, 2)
-    return coords[:, :3]
+    return coords[:, :3], owner.astype(np.int64)
 
 
 def integrate(caustic: Caustic, tris: np.ndarray) -> np.ndarray:
@@ -104,11 +112,13 @@ def element_caustic(mesh, trace: BeamTrace, hidden) -> np.ndarray:
             hit = tree.query(c.region, predicate="intersects")
             if len(hit) == 0:
                 continue
-            parts = shapely.intersection(outlines[hit], c.region)
-            for k, g in zip(hit, parts):
-                tris = triangles_of(g)
-                if len(tris):
-                    out[c.beam.light, elems[k]] += integrate(c, tris).sum() / mesh.elem_area[elems[k]]
+            shapely.prepare(c.region)
+            inside = shapely.contains_properly(c.region, outlines[hit])  # no cut needed
+            parts = outlines[hit].copy()
+            parts[~inside] = shapely.intersection(parts[~inside], c.region)
+            tris, owner = triangles_of_many(parts)
+            e = elems[hit[owner]]
+            np.add.at(out[c.beam.light], e, integrate(c, tris) / mesh.elem_area[e])
     return out
 
 
