@@ -321,3 +321,49 @@ def test_scene_without_specular_materials_traces_nothing(write_scene, tmp_path):
     sol0 = solve_scene(mirror, replace(scene_settings(mirror), specular_depth=0), workers=1, use_cache=False)
     assert sol0.summary["stages"]["skipped"]["caustic_beams"] == "specular_depth is 0"
     assert not sol0.caustic.any()
+
+
+CORNER_SCENE = """
+[materials.floor]
+reflectance = 0.0
+[materials.mirror]
+specular = 0.9
+[[surfaces]]
+name = "floor"
+polygon = [[0, 0, 0], [4, 0, 0], [4, 4, 0], [0, 4, 0]]
+material = "floor"
+[[surfaces]]
+name = "mirror x=0"
+polygon = [[0, 0, 0], [0, 4, 0], [0, 4, 2], [0, 0, 2]]
+material = "mirror"
+[[surfaces]]
+name = "mirror y=0"
+polygon = [[0, 0, 0], [0, 0, 2], [4, 0, 2], [4, 0, 0]]
+material = "mirror"
+[[luminaires]]
+name = "bulb"
+position = [1.0, 1.5, 1.0]
+intensity = 100
+[solve]
+max_patch_area = 0.16
+max_element_area = 0.09
+"""
+
+
+@pytest.mark.parametrize("depth", [1, 2])
+def test_corner_reflector_chains_to_the_depth(write_scene, depth):
+    """Two mirrors at right angles (a corner reflector): every floor point of the quadrant sees
+    the lamp, its two images (0.9 each) and, from depth 2 on, the double image (0.81) through
+    one or the other order of the mirrors (the two beams' caustic polygons tile the floor)."""
+    scene = load_scene(write_scene(CORNER_SCENE))
+    st = scene_settings(scene)
+    trace, _ = beams.plan_beams(scene, make_sources(scene), depth, st.specular_threshold)
+    assert max(b.depth for b in trace.beams) == depth
+    mesh = build_mesh(scene, st.max_patch_area, st.max_element_area, imprints=caustic_imprints(trace))
+    floor = np.nonzero(mesh.elem_surface == 0)[0]
+    got = caustic_output.element_caustic(mesh, trace, np.zeros(mesh.n_elements, bool))[0, floor]
+    pts, w = _fine_points(mesh, floor, n=12)
+    lamp = np.array([1.0, 1.5, 1.0])
+    images = [(lamp * [-1, 1, 1], 0.9), (lamp * [1, -1, 1], 0.9)] + ([(lamp * [-1, -1, 1], 0.81)] if depth >= 2 else [])
+    ref = sum(s * 100 * 1.0 / np.linalg.norm(pts - p, axis=-1) ** 3 for p, s in images)
+    np.testing.assert_allclose(got, (ref * w).sum(axis=1), rtol=CAUSTIC_TOLERANCE)
