@@ -5,13 +5,13 @@ Scenes: sample_rooms/corridor_mirror (its lobby downlight shines through the gla
 the corridor, onto the mirror wall and back), and the same corridor with a 100 cd bulb at
 (5, 0.8, 1.8) beside the mirror ("corridor + bulb").
 
-Reference: an image tree evaluated at 8 x 8 points per floor element (the classic
+Reference: an image tree evaluated at 12 x 12 points per floor element (the classic
 point-by-point virtual-source method, independent of the beam tracer's polygon clipping):
 every sequence of up to ``specular_depth`` specular events (a mirror's reflection, a pane passed,
 a pane's reflection; the same polygon never twice in a row) gives an image source; a point gets
 its light where the path built back from the point through the images meets each polygon inside
 its outline, on the right sides, with every leg clear (Embree), weighted by the specular
-reflectances and Fresnel slab coefficients; plus the straight light, likewise at 8 x 8 points.
+reflectances and Fresnel slab coefficients; plus the straight light, likewise at 12 x 12 points.
 
 Methods (rows):
 - ``beams``: what `radiosity solve` now does: straight light at 2 x 2 points per element plus
@@ -40,7 +40,7 @@ import numpy as np
 import _common as C
 
 CORRIDOR = C.ROOT / "sample_rooms" / "corridor_mirror" / "scene.toml"
-REFERENCE_SIDE = 8
+REFERENCE_SIDE = 12
 
 
 def image_tree(points, normals, polygons, source, engine, offset, depth):
