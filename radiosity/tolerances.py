@@ -31,3 +31,8 @@ MAX_ASPECT = 2.0
 MAX_REFLECTANCE = 1.0
 #: Gauss-Seidel gives up after this many sweeps and reports non-convergence
 MAX_SWEEPS = 100_000
+#: beam tracing (radiosity.transport.beams): a point this close to a plane (times the scene's
+#: size) lies in it, and overlaps and pieces smaller than BEAM_SLIVER_AREA (times the window's
+#: area) are slivers of shared edges and dropped
+BEAM_PLANE_DISTANCE = 1e-9
+BEAM_SLIVER_AREA = 1e-9

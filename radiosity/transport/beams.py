@@ -34,12 +34,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import shapely
 
+from radiosity import tolerances
 from radiosity.scene.geometry import plane_frame, polygon_normal_area, to_plane
 from radiosity.transport.specular import DIFFUSE, MIRROR, PANE
 from raytrace.optics import fresnel
 
-#: overlaps and pieces smaller than this (times the window's area) are slivers and dropped
-SLIVER_AREA = 1e-9
 #: specular events of a chain: a mirror's reflection, a pane passed, a pane's reflection
 EV_MIRROR, EV_TRANSMIT, EV_REFLECT = 0, 1, 2
 
@@ -187,7 +186,7 @@ def trace_beams(polygons: list[Polygon], sources: list, *, depth: int, threshold
     if depth < 1 or not polygons:
         return BeamTrace(polygons, beams, caustics, len(sources), names)
     scale = max(float(np.ptp(np.concatenate([p.points for p in polygons]), axis=0).max()), 1e-9)
-    eps = 1e-9 * scale
+    eps = tolerances.BEAM_PLANE_DISTANCE * scale
     k = max(len(p.points) for p in polygons)
     pad = np.stack([np.concatenate([p.points, np.repeat(p.points[-1:], k - len(p.points), axis=0)])
                     for p in polygons])  # (n, k, 3): every polygon's corners, the last repeated
@@ -257,7 +256,7 @@ def _side(src, poly: Polygon) -> int:
         c = -(src.direction @ poly.normal)
     else:
         c = (np.asarray(src.position) - poly.points[0]) @ poly.normal
-    scale = 1e-12 * max(1.0, float(np.abs(poly.points).max()))
+    scale = tolerances.BEAM_PLANE_DISTANCE * max(1.0, float(np.abs(poly.points).max()))
     return 0 if abs(c) <= scale else int(np.sign(c))
 
 
@@ -347,7 +346,7 @@ def _seen_window(src, win: Polygon, scene):
                and (s := _shadow_of(src, p, upstream, win, eps)) is not None]
     if shadows:
         region = region.difference(shapely.union_all(shadows))
-    return _polygonal(region, SLIVER_AREA * win.outline.area)
+    return _polygonal(region, tolerances.BEAM_SLIVER_AREA * win.outline.area)
 
 
 def _propagate(beam: Beam, scene):
@@ -357,7 +356,7 @@ def _propagate(beam: Beam, scene):
     win, src = beam.window, beam.source
     side = _side(src, win)
     down = [(win.points[0], -side * win.normal)] + _frustum(src, win, beam.region)
-    min_area = SLIVER_AREA * win.outline.area
+    min_area = tolerances.BEAM_SLIVER_AREA * win.outline.area
     cands = []
     for p in _near(scene, down):
         if p.index == win.index:
