@@ -107,6 +107,7 @@ DEFAULT_MIN_WEIGHT = 1e-3
 #: rays per wavefront batch (the intersector splits them further over threads)
 DEFAULT_BATCH_RAYS = 1 << 20
 DIRECT_MODES = ("solution", "rays")
+INDIRECT_MODES = ("solution", "gather", "photons")
 
 
 @dataclass(frozen=True)
@@ -130,6 +131,11 @@ class RenderSettings:
         diffuse radiance by the renderer's own transport, independent of the mesh there
     light_sampling : "all" (a shadow ray to the emitters and one to every point luminaire per
         hit) or "one" (one shadow ray per hit to a source chosen by flux), for direct="rays"
+    indirect : "solution" (the above), "gather" or "photons" (two-pass: see `render_two_pass`
+        in the module docstring); the last two need direct="solution" arrays (the whole diffuse
+        radiance) and trace the direct light themselves
+    photons : `raytrace.photons.PhotonSettings` of the two-pass modes (counts, k, radius, final
+        gather rays per hit, shadow photons); None: its defaults
     """
 
     samples: int = 16
@@ -145,6 +151,8 @@ class RenderSettings:
     progress: bool = False
     light_sampling: str = "all"
     gather: bool = False
+    indirect: str = "solution"
+    photons: object = None
 
     def __post_init__(self):
         if int(self.samples) < 1:
@@ -159,6 +167,11 @@ class RenderSettings:
             raise ValueError("light_sampling must be 'all' or 'one'")
         if self.gather and self.direct != "solution":
             raise ValueError("gather reads the whole solution at the gathered hits: it needs direct='solution'")
+        if self.indirect not in INDIRECT_MODES:
+            raise ValueError(f"indirect must be one of {INDIRECT_MODES}")
+        if self.indirect != "solution" and (self.direct != "solution" or self.gather):
+            raise ValueError(f"indirect='{self.indirect}' traces its own direct light and final gather: "
+                             "it needs direct='solution' and gather=False")
 
 
 @dataclass
@@ -169,14 +182,33 @@ class RenderResult:
     stats: dict
 
 
-def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None) -> RenderResult:
+def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None,
+           photon_maps=None) -> RenderResult:
     """Render ``scene`` through ``camera``.
 
+    photon_maps : `raytrace.photons.PhotonMaps` for indirect="gather" | "photons" (None: built
+    here from ``settings.photons``; pass them to share one set between views).
     Returns a `RenderResult`: the (h, w, 3) float64 image in cd/m2 and ``stats``: ``seconds``,
-    ``rays`` (camera, specular, shadow, total), ``mrays_per_s``, ``samples``, ``resolution``.
+    ``rays`` (camera, specular, shadow, gather, total), ``mrays_per_s``, ``samples``,
+    ``resolution`` (and ``photons``: the maps' statistics, in the two-pass modes).
     """
     settings = settings or RenderSettings()
     t0 = _time.perf_counter()
+    two_pass = settings.indirect != "solution"
+    psettings = None
+    if two_pass:
+        from .photons import PhotonSettings, build_maps
+
+        psettings = settings.photons or PhotonSettings()
+        if photon_maps is None:
+            photon_maps = build_maps(scene, psettings, need_global=settings.indirect == "photons",
+                                     threads=settings.threads)
+        if settings.indirect == "photons" and photon_maps.global_map is None:
+            raise ValueError("indirect='photons' needs a global photon map (PhotonSettings.global_photons > 0)")
+    n_gather = int(psettings.gather) if two_pass else 1
+    caustic_map = photon_maps.caustic_map if two_pass else None
+    global_map = photon_maps.global_map if settings.indirect == "photons" else None
+    shadow_map = photon_maps.shadow_map if two_pass and psettings.shadow_photons else None
     n = int(settings.samples)
     w, h = camera.resolution
     npix = w * h
@@ -186,7 +218,7 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     tables = SampleTables(n, dims2=dims, dims1=dims, sampler=settings.sampler, rng=rng)
     tracer = Tracer(scene.triangles, scene.motion, threads=settings.threads)
     offset = settings.ray_offset if settings.ray_offset is not None else RAY_OFFSET * scene.diagonal
-    lights = Lights(scene, settings.light_sampling) if settings.direct == "rays" else None
+    lights = Lights(scene, settings.light_sampling) if settings.direct == "rays" or two_pass else None
     use_direct = lights is not None and lights.any
     moving = scene.moving
     nx, ny = grid_shape(n)
@@ -197,11 +229,17 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                         np.where(scene.specular.max(axis=1) > 0, 1, 0)).astype(np.int8)
     image = np.zeros((npix, 3))
     counts = {"camera": 0, "specular": 0, "shadow": 0, "gather": 0}
-    gather = bool(settings.gather)
+    gather = bool(settings.gather) or two_pass
+    vrad, erad = scene.vertex_radiance, scene.element_radiance
+    if global_map is not None:  # photons: every diffuse read is the global map's, none the mesh's
+        vrad, erad = np.zeros_like(vrad), np.zeros_like(erad)
+        from .optics.bsdf import effective_reflectance
+
+        rho_eff = effective_reflectance(scene.diffuse, scene.specular, scene.roughness, scene.transmittance)
     # a folded material (diffuse_share < 1, see `raytrace.optics.bsdf`): a gathered path reads
     # its solution whole and does not draw its lobe
     folded = np.any(scene.diffuse_share != 1.0, axis=1)
-    px_per_batch = max(1, int(settings.batch_rays) // n)
+    px_per_batch = max(1, int(settings.batch_rays) // (n * n_gather))
     starts = range(0, npix, px_per_batch)
     if settings.progress:
         from tqdm import tqdm
@@ -219,6 +257,7 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
         tm = camera.shutter_times(tables.lookup1(0, b0, ray)) if moving else np.zeros(m)
         counts["camera"] += m
         weight = np.ones((m, 3))
+        wscale = np.ones(m)  # 1 / (final-gather rays) on gathered paths: the weight threshold's scale
         gathered = np.zeros(m, dtype=np.bool_)
         img = image[b0:b1]
         for depth in range(max_depth + 1):
@@ -232,18 +271,25 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
             lit = np.empty(k, dtype=np.bool_)
             gat = np.empty(k, dtype=np.bool_)
             shade_hits(o, d, t, tri, back, tm, scene.triangles, scene.motion, scene.corners,
-                       scene.half, scene.vertex_radiance, scene.element_radiance, scene.emitted,
+                       scene.half, vrad, erad, scene.emitted,
                        scene.material, scene.diffuse, scatters, scene.diffuse_share, folded,
                        gather, gathered, bool(settings.interpolate), ray, n, weight, img, p, nrm,
-                       scat, lit, gat)
+                       scat, lit, gat, not two_pass)
+            if two_pass:
+                _two_pass_hits(scene, caustic_map, global_map, rho_eff if global_map is not None else None,
+                               tri, back, gat, gathered, p, nrm, ray, n, weight, img)
             if use_direct:
-                sel = np.flatnonzero(lit)
+                sel = np.flatnonzero(gat if two_pass else lit)
                 if sel.size:
                     rs = ray[sel]
+                    known = None
+                    if shadow_map is not None:
+                        known = shadow_map.visibility(p[sel], nrm[sel], len(lights.choice))
                     E, nr = direct_irradiance(scene, lights, tracer, p[sel], nrm[sel],
                                               tm[sel] if moving else None,
                                               tables.lookup2(dim_light(depth), b0, rs),
-                                              tables.lookup1(dim_light(depth), b0, rs), offset)
+                                              tables.lookup1(dim_light(depth), b0, rs), offset,
+                                              known=known)
                     counts["shadow"] += nr
                     splat(img, rs, n, np.ascontiguousarray(weight[sel]),
                           scene.diffuse[scene.material[tri[sel]]] / np.pi, E)
@@ -263,20 +309,24 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                              scene.roughness[mat], scene.thin[tri[cand]],
                              tables.lookup2(dim_lobe(depth), b0, rc), tables.lookup1(dim_lobe(depth), b0, rc),
                              nd, mult, alive)
+            wsc = wscale[cand]
             if gcand.size:  # final gather: cosine-weighted, weight rho (f cos / pdf = rho)
-                gd = lambert_sample_array(nrm[gcand], tables.lookup2(dim_lobe(depth), b0, ray[gcand]))
-                counts["gather"] += gcand.size
-                cand = np.concatenate([cand, gcand])
+                gd, grow = gather_directions(nrm, gcand, tables.lookup2(dim_lobe(depth), b0, ray[gcand]),
+                                             n_gather)
+                counts["gather"] += grow.size
+                cand = np.concatenate([cand, grow])
                 nd = np.concatenate([nd, gd])
-                mult = np.concatenate([mult, scene.diffuse[scene.material[tri[gcand]]]])
-                alive = np.concatenate([alive, np.ones(gcand.size, dtype=np.bool_)])
+                mult = np.concatenate([mult, scene.diffuse[scene.material[tri[grow]]] / n_gather])
+                alive = np.concatenate([alive, np.ones(grow.size, dtype=np.bool_)])
+                wsc = np.concatenate([wsc, wscale[grow] / n_gather])
             new_w = weight[cand] * mult
-            alive &= new_w.max(axis=1) >= settings.min_weight
+            alive &= new_w.max(axis=1) >= settings.min_weight * wsc
             keep = cand[alive]
             if not keep.size:
                 break
             d = np.ascontiguousarray(nd[alive])
             weight = np.ascontiguousarray(new_w[alive])
+            wscale = wsc[alive]
             # lift the origin off the surface on the side the new ray leaves to
             side = np.sign(np.einsum("ij,ij->i", d, nrm[keep]))
             o = p[keep] + (offset * side)[:, None] * nrm[keep]
@@ -287,5 +337,45 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     stats = {"seconds": seconds, "rays": {**counts, "total": total},
              "mrays_per_s": total / seconds / 1e6 if seconds > 0 else 0.0,
              "samples": n, "resolution": [w, h], "direct": settings.direct,
-             "sampler": settings.sampler}
+             "sampler": settings.sampler, "indirect": settings.indirect}
+    if two_pass:
+        stats["photons"] = photon_maps.stats
     return RenderResult(image=image.reshape(h, w, 3), stats=stats)
+
+
+def gather_directions(nrm, rows, tu, g):
+    """Final-gather rays: g cosine-distributed directions per row (a jittered gx x gy grid over
+    the unit square, all cells shifted by the sample's own table entry ``tu`` (len(rows), 2),
+    so over a pixel's samples the rays stay stratified). Returns (directions (len(rows) g, 3),
+    the row each belongs to (len(rows) g,))."""
+    if g == 1:
+        return lambert_sample_array(nrm[rows], tu), rows
+    gx, gy = grid_shape(g)
+    c = np.arange(g)
+    u = np.empty((len(rows), g, 2))
+    u[..., 0] = ((c // gy)[None, :] + tu[:, 0:1]) / gx
+    u[..., 1] = ((c % gy)[None, :] + tu[:, 1:2]) / gy
+    rep_rows = np.repeat(rows, g)
+    return lambert_sample_array(nrm[rep_rows], np.minimum(u.reshape(-1, 2), np.nextafter(1.0, 0.0))), rep_rows
+
+
+def _two_pass_hits(scene, caustic_map, global_map, rho_eff, tri, back, gat, gathered, p, nrm, ray, n,
+                   weight, img):
+    """The photon-map terms of a wavefront's hits: at the gathering hits (gat) the caustic map's
+    irradiance times rho / pi; with a global map (``photons`` mode), at every other front hit
+    on a diffuse material the map's rho_eff / pi E, times ``diffuse_share`` on a camera path
+    (as the solution's reading would be)."""
+    if caustic_map is not None and len(caustic_map):
+        g = np.flatnonzero(gat)
+        if g.size:
+            Ec = caustic_map.irradiance(p[g], nrm[g])
+            splat(img, ray[g], n, np.ascontiguousarray(weight[g]),
+                  np.ascontiguousarray(scene.diffuse[scene.material[tri[g]]] / np.pi), Ec)
+    if global_map is not None:
+        mat = scene.material[np.maximum(tri, 0)]
+        r = np.flatnonzero((tri >= 0) & ~back & ~gat & (rho_eff[mat].max(axis=1) > 0))
+        if r.size:
+            E = global_map.irradiance(p[r], nrm[r])
+            f = rho_eff[mat[r]] / np.pi
+            f = np.where(gathered[r][:, None], f, f * scene.diffuse_share[mat[r]])
+            splat(img, ray[r], n, np.ascontiguousarray(weight[r]), np.ascontiguousarray(f), E)

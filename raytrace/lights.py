@@ -220,13 +220,16 @@ class Lights:
 
 
 def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, time, u2, u1, offset,
-            omega_min: float = SOLID_ANGLE_SAMPLING):
+            omega_min: float = SOLID_ANGLE_SAMPLING, known=None):
     """Direct irradiance at points p (m, 3) with unit normals n (m, 3) on their lit side, one
     shadow ray per point: u1 (m,) chooses the source (`Lights`) and, for the area group, the
     emitting triangle; u2 (m, 2) the point on it. An unbiased estimate of the irradiance from all
     sources.
 
-    time : (m,) or None (static). Returns (E (m, 3) lux, shadow rays traced).
+    time : (m,) or None (static). known : (m, 1 + points) int8 or None, per point and source
+    ([area group, point light 0, 1, ...]) 1 = visible, 0 = hidden, -1 = unknown: no shadow ray
+    is traced where it is known (Jensen's shadow photons, `raytrace.photons.maps.ShadowMap`).
+    Returns (E (m, 3) lux, shadow rays traced).
     """
     m = len(p)
     E = np.zeros((m, 3))
@@ -263,8 +266,10 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
                       float(omega_min), origin, dirs, tmax, contrib, valid)
         ok = np.flatnonzero(valid)
         if ok.size:
-            blocked = tracer.occluded(origin[ok], dirs[ok], tmax[ok], None if time is None else tarr[area_rows[ok]])
-            rays += ok.size
+            blocked, nr = _blocked(tracer, origin[ok], dirs[ok], tmax[ok],
+                                   None if time is None else tarr[area_rows[ok]],
+                                   None if known is None else known[area_rows[ok], 0])
+            rays += nr
             ok = ok[~blocked]
             E[area_rows[ok]] += contrib[ok] / pa
     for j, light in enumerate(lights.points, start=1):
@@ -275,12 +280,25 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
         sr = light.illuminate(p[rows], n[rows], float(offset))
         ok = np.flatnonzero(sr.valid)
         if ok.size:
-            blocked = tracer.occluded(sr.origins[ok], sr.directions[ok], sr.tmax[ok],
-                                      None if time is None else tarr[rows[ok]])
-            rays += ok.size
+            blocked, nr = _blocked(tracer, sr.origins[ok], sr.directions[ok], sr.tmax[ok],
+                                   None if time is None else tarr[rows[ok]],
+                                   None if known is None else known[rows[ok], j])
+            rays += nr
             ok = ok[~blocked]
             E[rows[ok]] += sr.irradiance[ok] / pick[j]
     return E, rays
+
+
+def _blocked(tracer: Tracer, o, d, tmax, time, known):
+    """(m,) bool shadow-ray results, traced only where ``known`` (m,) int8 is -1 (or None);
+    returns (blocked, rays traced)."""
+    if known is None:
+        return tracer.occluded(o, d, tmax, time), len(o)
+    blocked = known == 0
+    todo = np.flatnonzero(known < 0)
+    if todo.size:
+        blocked[todo] = tracer.occluded(o[todo], d[todo], tmax[todo], None if time is None else time[todo])
+    return blocked, int(todo.size)
 
 
 def triangle_direct_irradiance(scene: RenderScene, triangles=None, *, points: int = 16,

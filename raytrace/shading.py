@@ -39,7 +39,7 @@ def primary_rays(params, b0, n, nx, ny, width, mode, jit, t2, salt, o, d):  # pr
 @numba.njit(cache=True, nogil=True)
 def shade_hits(o, d, t, tri, back, time, triangles, motion, corners, half, vrad, erad, emitted,
                material, diffuse, scatters, share, folded, gather, gathered, interpolate, ray,
-               n_samples, weight, img, p, nrm, scat, lit, gat):  # pragma: no cover - compiled
+               n_samples, weight, img, p, nrm, scat, lit, gat, gathered_emits=True):  # pragma: no cover - compiled
     """For every ray (tri = -1: a miss): the hit point p (m, 3), the unit right-hand normal
     nrm (m, 3), and the radiance the ray brings back -- front faces: emitted + the solution's
     diffuse radiance interpolated to the hit (``interpolate``) or the element's constant value;
@@ -52,7 +52,9 @@ def shade_hits(o, d, t, tri, back, time, triangles, motion, corners, half, vrad,
     scatter on a ``folded`` (nm,) material (its lobe is inside the solution's value). With
     ``gather``, a path not yet gathered that hits the front of a purely diffuse material (scatters
     0, diffuse > 0) shows only the emitted radiance and is flagged gat (m,): the caller sends one
-    cosine-distributed ray from it (a final gather) instead of reading the solution there."""
+    cosine-distributed ray from it (a final gather) instead of reading the solution there.
+    ``gathered_emits`` False: a gathered path does not show emitted radiance (the renderer
+    counted that light at the gathering hit by shadow rays and the caustic map)."""
     inv_n = 1.0 / n_samples
     for i in range(o.shape[0]):
         k = tri[i]
@@ -132,9 +134,10 @@ def shade_hits(o, d, t, tri, back, time, triangles, motion, corners, half, vrad,
             L0 *= share[mt, 0]
             L1 *= share[mt, 1]
             L2 *= share[mt, 2]
-        L0 += emitted[k, 0]
-        L1 += emitted[k, 1]
-        L2 += emitted[k, 2]
+        if gathered_emits or not g_i:
+            L0 += emitted[k, 0]
+            L1 += emitted[k, 1]
+            L2 += emitted[k, 2]
         q = ray[i] // n_samples
         img[q, 0] += weight[i, 0] * L0 * inv_n
         img[q, 1] += weight[i, 1] * L1 * inv_n

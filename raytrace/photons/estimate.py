@@ -1,0 +1,50 @@
+"""Density estimates from the k nearest photons (Jensen 1996, 2001).
+
+Surface irradiance with a cone filter: photon p at distance d_p from the query point, inside
+the radius r of the k-th nearest photon (or the maximum radius where fewer are found), weighs
+``w_p = 1 - d_p / (c r)``; the estimate is
+
+    E = sum_p w_p Phi_p / ((1 - 2 / (3 c)) pi r^2)            (lux, Phi in lm)
+
+which is unbiased for a uniform photon density (the filter's mean over the disc is
+1 - 2 / (3 c)). The reflected radiance of a diffuse surface is rho E / pi. Photons count only
+where the surface they landed on faces the same way as the query's (normal . n >
+`NORMAL_COS`) and they arrived on its front (direction . n < 0), so light on a wall does not
+leak onto the floor in a corner or through a thin slab.
+
+Volume (Jensen and Christensen 1998): the radiance scattered toward the eye per unit length,
+sigma_s L_i = sum_p f(cos) Phi_p / (4/3 pi r^3), f the phase function (1/sr) at the angle between
+the photon's direction of travel and the direction toward the eye.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Jensen's cone filter constant c >= 1 (1: the sharpest cone)
+CONE_C = 1.0
+#: a photon counts at a query point whose normal is within acos(NORMAL_COS) of its own
+NORMAL_COS = 0.7
+
+
+def cone_irradiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, valid: np.ndarray,
+                    c: float = CONE_C) -> np.ndarray:
+    """(m, 3) lux from the k nearest photons of m queries.
+
+    dist : (m, k) m (inf where none); radius : (m,) m, the estimate's disc radius;
+    power : (m, k, 3) lm; valid : (m, k) bool, the photon counts (filters above)."""
+    r = np.maximum(np.asarray(radius, dtype=np.float64), 1e-300)
+    w = np.where(valid, np.clip(1.0 - np.where(np.isfinite(dist), dist, 0.0) / (c * r[:, None]), 0.0, 1.0), 0.0)
+    norm = (1.0 - 2.0 / (3.0 * c)) * np.pi * r * r
+    return np.einsum("mk,mkc->mc", w, power) / norm[:, None]
+
+
+def volume_radiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, phase: np.ndarray,
+                    valid: np.ndarray) -> np.ndarray:
+    """(m, 3) cd/m2 per metre: sigma_s L_i, the radiance scattered into the eye ray per unit
+    length (the march multiplies by its step and the transmittance),
+    sum_p f_p Phi_p / (4/3 pi r^3). dist (m, k) m, radius (m,) m, power (m, k, 3) lm,
+    phase (m, k) 1/sr, valid (m, k) bool."""
+    r = np.maximum(np.asarray(radius, dtype=np.float64), 1e-300)
+    w = np.where(valid & np.isfinite(dist), phase, 0.0)
+    return np.einsum("mk,mkc->mc", w, power) / (4.0 / 3.0 * np.pi * r ** 3)[:, None]

@@ -1,0 +1,134 @@
+"""Photon maps: a balanced kd-tree (scipy's `cKDTree`) per map and the queries the renderer makes.
+
+* `PhotonMap.irradiance(points, normals)`: the k-nearest cone-filtered irradiance estimate
+  (`raytrace.photons.estimate`), within a maximum radius;
+* `ShadowMap.visibility(points)`: per source, whether the k nearest direct and shadow photons of
+  that source are all direct (the source is visible: 1), all shadow photons (hidden: 0) or mixed
+  or absent (-1: trace a shadow ray) -- Jensen's shadow photons.
+
+Queries run in chunks of `QUERY_CHUNK` points on every core (``workers=-1``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .estimate import NORMAL_COS, cone_irradiance, volume_radiance
+from .tracing import PhotonHits, ShadowPhotons
+
+#: points per kd-tree query chunk (bounds the (chunk, k) arrays)
+QUERY_CHUNK = 1 << 15
+
+
+def _tree(points: np.ndarray):
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points, balanced_tree=True, compact_nodes=True)
+
+
+class PhotonMap:
+    """A kd-tree over stored photons.
+
+    hits : `PhotonHits`; k : photons per estimate; max_radius : m (the search stops there).
+    """
+
+    def __init__(self, hits: PhotonHits, *, k: int, max_radius: float):
+        self.hits = hits
+        self.k = int(max(1, min(k, max(len(hits), 1))))
+        self.max_radius = float(max_radius)
+        self.tree = _tree(hits.position) if len(hits) else None
+
+    def __len__(self) -> int:
+        return len(self.hits)
+
+    def _query(self, points):
+        d, i = self.tree.query(points, k=self.k, distance_upper_bound=self.max_radius, workers=-1)
+        if self.k == 1:
+            d, i = d[:, None], i[:, None]
+        return d, i
+
+    def irradiance(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(m, 3) lux at points (m, 3) m on surfaces with unit front normals (m, 3)."""
+        p = np.asarray(points, dtype=np.float64)
+        n = np.asarray(normals, dtype=np.float64)
+        out = np.zeros((len(p), 3))
+        if self.tree is None or not len(p):
+            return out
+        h = self.hits
+        for a in range(0, len(p), QUERY_CHUNK):
+            s = slice(a, min(a + QUERY_CHUNK, len(p)))
+            d, i = self._query(p[s])
+            found = np.isfinite(d)
+            ii = np.where(found, i, 0)
+            nn = n[s][:, None, :]
+            valid = found & (np.einsum("mkc,mkc->mk", h.normal[ii], np.broadcast_to(nn, h.normal[ii].shape)) > NORMAL_COS) \
+                & (np.einsum("mkc,mkc->mk", h.direction[ii], np.broadcast_to(nn, h.direction[ii].shape)) < 0)
+            full = found[:, -1]
+            radius = np.where(full, np.where(full, d[:, -1], 0.0), self.max_radius)
+            out[s] = cone_irradiance(d, radius, h.power[ii], valid)
+        return out
+
+    def in_scattered(self, points: np.ndarray, view_dirs: np.ndarray, phase) -> np.ndarray:
+        """(m, 3) cd/m2 per metre (sigma_s L_i, `estimate.volume_radiance`) at points (m, 3) m
+        of eye rays with unit directions view_dirs (m, 3); ``phase`` maps the cosine between a
+        photon's direction of travel and the direction toward the eye (-view_dirs) to 1/sr."""
+        p = np.asarray(points, dtype=np.float64)
+        out = np.zeros((len(p), 3))
+        if self.tree is None or not len(p):
+            return out
+        h = self.hits
+        for a in range(0, len(p), QUERY_CHUNK):
+            s = slice(a, min(a + QUERY_CHUNK, len(p)))
+            d, i = self._query(p[s])
+            found = np.isfinite(d)
+            ii = np.where(found, i, 0)
+            cos = -np.einsum("mkc,mc->mk", h.direction[ii], view_dirs[s])
+            full = found[:, -1]
+            radius = np.where(full, np.where(full, d[:, -1], 0.0), self.max_radius)
+            out[s] = volume_radiance(d, radius, h.power[ii], np.asarray(phase(cos)), found)
+        return out
+
+
+class ShadowMap:
+    """Direct photons (lit) and shadow photons (hidden) of every source in one kd-tree.
+
+    direct : the `PhotonHits` with bounces == 0 of a global trace; shadows : `ShadowPhotons`;
+    k : neighbours examined; max_radius : m.
+    """
+
+    def __init__(self, direct: PhotonHits, shadows: ShadowPhotons, *, k: int, max_radius: float):
+        self.position = np.concatenate([direct.position, shadows.position])
+        self.normal = np.concatenate([direct.normal, shadows.normal])
+        self.source = np.concatenate([direct.source, shadows.source])
+        self.lit = np.concatenate([np.ones(len(direct), bool), np.zeros(len(shadows.position), bool)])
+        self.k = int(max(1, min(k, max(len(self.position), 1))))
+        self.max_radius = float(max_radius)
+        self.tree = _tree(self.position) if len(self.position) else None
+
+    def visibility(self, points: np.ndarray, normals: np.ndarray, n_sources: int) -> np.ndarray:
+        """(m, n_sources) int8: 1 where every neighbour of that source (on a surface facing the
+        same way) is a direct photon, 0 where every one is a shadow photon, -1 where they are
+        mixed or fewer than 4 are found (the caller traces a shadow ray there)."""
+        p = np.asarray(points, dtype=np.float64)
+        out = np.full((len(p), n_sources), -1, np.int8)
+        if self.tree is None or not len(p):
+            return out
+        for a in range(0, len(p), QUERY_CHUNK):
+            s = slice(a, min(a + QUERY_CHUNK, len(p)))
+            d, i = self.tree.query(p[s], k=self.k, distance_upper_bound=self.max_radius, workers=-1)
+            if self.k == 1:
+                d, i = d[:, None], i[:, None]
+            found = np.isfinite(d)
+            ii = np.where(found, i, 0)
+            same = found & (np.einsum("mkc,mc->mk", self.normal[ii], normals[s]) > NORMAL_COS)
+            lit = self.lit[ii]
+            src = self.source[ii]
+            for j in range(n_sources):
+                mine = same & (src == j)
+                cnt = mine.sum(axis=1)
+                nlit = (mine & lit).sum(axis=1)
+                o = out[s, j]
+                o[(cnt >= 4) & (nlit == cnt)] = 1
+                o[(cnt >= 4) & (nlit == 0)] = 0
+                out[s, j] = o
+        return out

@@ -1,0 +1,384 @@
+"""Photon tracing (Jensen 1996): photons from every emitter through the one emitter interface
+(`raytrace.emitters.Emitter.sample`), scattered by the materials' BSDFs (`raytrace.optics.bsdf`,
+through the renderer's own specular kernel `raytrace.scatter.scatter_specular`) with Russian
+roulette on the albedo, stored where they hit a diffuse surface.
+
+Sources and powers
+------------------
+The sources are those of the renderer's shadow rays, `raytrace.lights.Lights`: source 0 is the
+group of emitting triangles (one `AreaEmitter`, its triangles picked by power), sources 1, 2, ...
+the point luminaires (`PointEmitter`, sampled by their photometric distribution:
+`PointEmitter.sample`). A trace of n photons gives each source a share in proportion to its
+luminous flux, so every photon leaves with the same luminous power ``Phi_Y / n`` (lm); its RGB
+power is the emitter's sample weight over the source's photon count (their sum is the source's
+flux, unbiased).
+
+At a surface
+------------
+A photon that hits the front of a material with a diffuse reflectance is *stored* (position,
+incoming direction, power, the surface normal, and its path so far). Then one event is chosen:
+diffuse reflection with probability ``P_d = Y(rho)``, a specular event (mirror, glossy lobe,
+dielectric reflection or transmission, chosen by `scatter_specular` with weight ``w_s``) with
+probability ``P_s = Y(w_s)``, absorption with the rest (both scaled down if they sum above 1).
+The survivor's power is multiplied by ``w / P`` (per channel), so its luminous power stays the
+same on grey materials (Russian roulette keeps photon powers equal; a coloured surface changes
+the colour of a photon, not its luminous power). ``rho`` is the reflectance the radiosity solve
+uses (`raytrace.optics.bsdf.effective_reflectance`: a glossy lobe rougher than the fold limit is
+diffuse for photons as for the solve), so a photon map and the solution estimate the same light.
+Back faces of opaque surfaces absorb.
+
+What a trace stores (`mode`)
+----------------------------
+* ``"global"``: every stored hit, after any path (flags say whether it came straight from the
+  source -- ``direct`` -- or by way of specular surfaces only -- ``caustic``);
+* ``"caustic"``: only hits after a specular-only path of at least one specular event; such a
+  photon ends at its first diffuse surface (its diffuse bounce belongs to the global map). The
+  photons are aimed at the specular objects by a projection map (`raytrace.photons.projection`);
+* ``"volume"``: only scattering events in a participating medium.
+
+Participating media (optional ``medium``): any object with ``sample_distance(origins, dirs,
+t_max, rng) -> (t (m,), scattered (m,) bool)``, ``sample_phase(dirs, rng) -> (m, 3)`` and the
+attributes ``sigma_a``, ``sigma_s`` (scalar or (3,)). Before each surface hit the photon flies
+freely (``sample_distance`` up to the surface); at an interaction it is stored in the volume
+map (modes "global" and "volume"), survives with probability ``Y(albedo)`` (power times
+``albedo / Y(albedo)``) and takes a direction from the phase function.
+
+Shadow photons (``shadows=True``, Jensen's shadow photons): the first-hit ray of every global
+photon is continued through the surfaces behind its first hit; each further front hit on a
+diffuse surface records a shadow photon (position, normal, source). `raytrace.photons.maps`
+uses them with the direct photons to tell where a source is wholly visible or wholly hidden.
+
+Units: metres, lm (power), unit vectors; arrays float64.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..intersect import Intersector
+from ..lights import Lights
+from ..optics.bsdf import effective_reflectance, lambert_sample_array
+from ..optics.colour import LUMINOUS, luminance
+from ..scatter import scatter_specular
+from ..scene_arrays import RenderScene
+from ..tracer import RAY_OFFSET
+from .projection import ProjectionMap
+
+MODES = ("global", "caustic", "volume")
+#: bounces at most per photon (Russian roulette ends almost every path long before)
+MAX_BOUNCES = 64
+#: layers a shadow photon ray is continued through at most
+SHADOW_LAYERS = 4
+
+
+@dataclass
+class PhotonHits:
+    """Stored photons (m of them).
+
+    position : (m, 3) m; direction : (m, 3) unit, the direction of travel when it arrived;
+    power : (m, 3) lm; normal : (m, 3) unit, the front normal of the surface (zeros in a medium);
+    source : (m,) int64, `Lights` source index (0 = emitting triangles, j = point light j);
+    bounces : (m,) int64, events before this one (0 = straight from the source);
+    caustic : (m,) bool, every earlier event was specular and there was at least one;
+    emitted : photons emitted for this trace (the count the powers were divided by);
+    luminous_power : lm, the luminous power of one emitted photon
+    """
+
+    position: np.ndarray
+    direction: np.ndarray
+    power: np.ndarray
+    normal: np.ndarray
+    source: np.ndarray
+    bounces: np.ndarray
+    caustic: np.ndarray
+    emitted: int = 0
+    luminous_power: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.position)
+
+    @property
+    def direct(self) -> np.ndarray:
+        """(m,) bool: stored at the first hit, straight from the source."""
+        return self.bounces == 0
+
+    def subset(self, keep: np.ndarray) -> "PhotonHits":
+        return PhotonHits(self.position[keep], self.direction[keep], self.power[keep],
+                          self.normal[keep], self.source[keep], self.bounces[keep],
+                          self.caustic[keep], self.emitted, self.luminous_power)
+
+
+def _empty_hits() -> PhotonHits:
+    z3 = np.zeros((0, 3))
+    return PhotonHits(z3, z3, z3, z3, np.zeros(0, np.int64), np.zeros(0, np.int64),
+                      np.zeros(0, bool))
+
+
+def _concat(parts: list[PhotonHits]) -> PhotonHits:
+    if not parts:
+        return _empty_hits()
+    return PhotonHits(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                        ("position", "direction", "power", "normal", "source", "bounces", "caustic")))
+
+
+@dataclass
+class ShadowPhotons:
+    """Shadow photons (s of them): position (s, 3) m, normal (s, 3), source (s,) int64."""
+
+    position: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    source: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+
+@dataclass
+class TraceResult:
+    """hits : surface photons; volume : medium photons (normal zeros); shadows : shadow photons;
+    stats : counts (emitted, stored, rays traced) and seconds."""
+
+    hits: PhotonHits
+    volume: PhotonHits
+    shadows: ShadowPhotons
+    stats: dict
+
+
+class PhotonScene:
+    """What photon tracing needs of a `RenderScene`, computed once: the intersector, unit
+    triangle normals, the solve's (folded) diffuse reflectance, the material scatter kinds and the
+    sources (`Lights`)."""
+
+    def __init__(self, scene: RenderScene, *, threads=None):
+        self.scene = scene
+        self.isect = Intersector(scene.triangles, threads=threads)
+        tri = scene.triangles
+        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        self.normal = cross / np.maximum(np.linalg.norm(cross, axis=1), 1e-300)[:, None]
+        self.rho = np.ascontiguousarray(effective_reflectance(scene.diffuse, scene.specular,
+                                                              scene.roughness, scene.transmittance))
+        from ..optics.bsdf import folds_specular
+
+        folded = folds_specular(scene.specular, scene.roughness, scene.transmittance)
+        spec = np.where(folded[:, None], 0.0, scene.specular)
+        self.spec = np.ascontiguousarray(spec)
+        self.scatters = (self.spec.max(axis=1) > 0) | (scene.transmittance.max(axis=1) > 0)
+        self.lights = Lights(scene, "one")
+        self.sources = ([self.lights.area_emitter] if self.lights.tri.size else [None]) + list(self.lights.points)
+        self.offset = RAY_OFFSET * scene.diagonal
+
+    def source_flux(self) -> np.ndarray:
+        """(n_sources,) luminous flux of each source, lm (0 for an empty area group)."""
+        return np.array([0.0 if s is None else float(luminance(s.flux())) for s in self.sources])
+
+
+def allocate(flux: np.ndarray, n: int) -> np.ndarray:
+    """(k,) int64 photon counts per source in proportion to luminous flux, summing to n (largest
+    remainders), so every photon carries the same luminous power."""
+    flux = np.asarray(flux, dtype=np.float64)
+    if n <= 0 or flux.sum() <= 0:
+        return np.zeros(len(flux), np.int64)
+    share = flux / flux.sum() * n
+    count = np.floor(share).astype(np.int64)
+    rest = n - int(count.sum())
+    if rest > 0:
+        count[np.argsort(-(share - count))[:rest]] += 1
+    return count
+
+
+def emit(ps: PhotonScene, n: int, rng: np.random.Generator, *, projection: ProjectionMap | None = None):
+    """n photons from the sources in proportion to their flux. Returns (origins (n, 3) m,
+    directions (n, 3), power (n, 3) lm, source (n,) int64, emitted per source (k,))."""
+    counts = allocate(ps.source_flux(), n)
+    o, d, w, s = [], [], [], []
+    for j, (src, c) in enumerate(zip(ps.sources, counts)):
+        if c == 0 or src is None:
+            continue
+        if j == 0:  # area group: (triangle, point, cosine direction)
+            oo, dd, ww = src.sample(rng.random((c, 5)))
+        elif projection is not None:  # point light aimed at the specular objects
+            u, frac = projection.sample(j, c, rng)
+            if u is None:
+                continue
+            oo, dd, ww = src.sample(u)
+            ww = ww * frac
+        else:
+            oo, dd, ww = src.sample(rng.random((c, 2)))
+        o.append(oo)
+        d.append(dd)
+        w.append(ww / c)
+        s.append(np.full(len(oo), j, np.int64))
+    if not o:
+        z = np.zeros((0, 3))
+        return z, z, z, np.zeros(0, np.int64), counts
+    return np.concatenate(o), np.concatenate(d), np.concatenate(w), np.concatenate(s), counts
+
+
+def trace(ps: PhotonScene, n: int, *, mode: str = "global", seed: int = 0, medium=None,
+          shadows: bool = False, projection: ProjectionMap | None = None,
+          max_bounces: int = MAX_BOUNCES) -> TraceResult:
+    """Trace n photons (see the module docstring for what each ``mode`` stores).
+
+    Returns a `TraceResult`. ``projection`` (mode "caustic"): aim the point lights' photons at the
+    specular objects (their powers scaled by the aimed fraction of the sphere, so the estimate
+    stays unbiased); without it caustic photons leave in every direction and those whose first
+    event is not specular are discarded.
+    """
+    import time
+
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    sc = ps.scene
+    o, d, power, src, counts = emit(ps, int(n), rng, projection=projection if mode == "caustic" else None)
+    m0 = len(o)
+    bounces = np.zeros(m0, np.int64)
+    spec_only = np.ones(m0, bool)
+    stored: list[PhotonHits] = []
+    vstored: list[PhotonHits] = []
+    shadow = ShadowPhotons()
+    rays = 0
+    tmin = np.full(m0, ps.offset)
+    for step in range(max_bounces):
+        if not len(o):
+            break
+        h = ps.isect.intersect(o, d, tmin=tmin)
+        rays += len(o)
+        tri, t, back = h.triangle, h.t, h.backface
+        if shadows and mode == "global" and step == 0:  # the first segment of every photon
+            shadow = _shadow_photons(ps, o, d, tri, t, src)
+        carry = []  # (o, d, power, src, spec_only, bounces) of the photons that go on
+        if medium is not None:
+            reach, vhits, vnext = _medium_step(medium, o, d, t, power, src, bounces, rng)
+            if mode != "caustic" and len(vhits):
+                vstored.append(vhits)
+            if vnext is not None and mode != "caustic":
+                carry.append(vnext)
+            tri = np.where(reach, tri, -1)
+        idx = np.flatnonzero(tri >= 0)
+        if idx.size:
+            carry.append(_surface_step(ps, mode, o[idx], d[idx], t[idx], tri[idx], back[idx],
+                                       power[idx], src[idx], spec_only[idx], bounces[idx], rng, stored))
+        carry = [c for c in carry if len(c[0])]
+        if not carry:
+            break
+        o, d, power, src, spec_only, bounces = (np.concatenate(x) for x in zip(*carry))
+        tmin = np.zeros(len(o))
+    hits = _concat(stored)
+    vol = _concat(vstored)
+    lum = float(ps.source_flux().sum()) / max(int(n), 1)
+    for hh in (hits, vol):
+        hh.emitted, hh.luminous_power = int(n), lum
+    secs = time.perf_counter() - t0
+    stats = {"mode": mode, "emitted": int(n), "launched": int(m0), "stored": len(hits),
+             "volume_stored": len(vol), "shadow_photons": len(shadow.position), "rays": int(rays),
+             "seconds": secs, "photons_per_s": int(n) / secs if secs > 0 else 0.0}
+    return TraceResult(hits, vol, shadow, stats)
+
+
+def _surface_step(ps: PhotonScene, mode, o, d, t, tri, back, power, src, spec_only, bounces, rng,
+                  stored: list):
+    """One surface interaction of k photons that hit triangles ``tri``: store (by ``mode``),
+    then Russian roulette between diffuse reflection, a specular event and absorption.
+    Returns the survivors' (o, d, power, src, spec_only, bounces)."""
+    sc = ps.scene
+    p = o + t[:, None] * d
+    nrm = ps.normal[tri]
+    mat = sc.material[tri]
+    rho = np.where(back[:, None], 0.0, ps.rho[mat])
+    diffuse = rho.max(axis=1) > 0
+    caustic = spec_only & (bounces > 0)
+    keep = diffuse & (caustic if mode == "caustic" else mode == "global")
+    if keep.any():
+        stored.append(PhotonHits(p[keep], d[keep], power[keep], nrm[keep], src[keep], bounces[keep],
+                                 caustic[keep]))
+    k = len(tri)
+    nd = np.zeros((k, 3))
+    mult = np.zeros((k, 3))
+    ok = np.zeros(k, bool)
+    r = np.flatnonzero(ps.scatters[mat])
+    if r.size:
+        m_ = mat[r]
+        nd_r = np.empty((r.size, 3))
+        mult_r = np.empty((r.size, 3))
+        ok_r = np.empty(r.size, bool)
+        scatter_specular(np.ascontiguousarray(d[r]), np.ascontiguousarray(nrm[r]), back[r],
+                         ps.spec[m_], sc.transmittance[m_], sc.ior[m_], sc.roughness[m_],
+                         sc.thin[tri[r]], rng.random((r.size, 2)), rng.random(r.size), nd_r, mult_r, ok_r)
+        nd[r], mult[r], ok[r] = nd_r, mult_r, ok_r
+    # caustic photons go on only by specular events: their diffuse bounce is the global map's
+    p_d = luminance(rho) if mode != "caustic" else np.zeros(k)
+    p_s = np.where(ok, luminance(mult), 0.0)
+    tot = p_d + p_s
+    scale = np.where(tot > 1.0, 1.0 / np.maximum(tot, 1e-300), 1.0)
+    p_d, p_s = p_d * scale, p_s * scale
+    u = rng.random(k)
+    go_d = u < p_d
+    go_s = ~go_d & (u < p_d + p_s)
+    new_d = np.zeros((k, 3))
+    new_w = np.zeros((k, 3))
+    if go_d.any():
+        new_d[go_d] = lambert_sample_array(nrm[go_d], rng.random((int(go_d.sum()), 2)))
+        new_w[go_d] = power[go_d] * rho[go_d] / p_d[go_d, None]
+    if go_s.any():
+        new_d[go_s] = nd[go_s]
+        new_w[go_s] = power[go_s] * mult[go_s] / p_s[go_s, None]
+    live = go_d | go_s
+    dn = np.ascontiguousarray(new_d[live])
+    side = np.sign(np.einsum("ij,ij->i", dn, nrm[live]))
+    on = p[live] + (ps.offset * side)[:, None] * nrm[live]
+    return on, dn, new_w[live], src[live], spec_only[live] & go_s[live], bounces[live] + 1
+
+
+def _shadow_photons(ps: PhotonScene, o, d, tri, t, src) -> ShadowPhotons:
+    """Continue each first-hit ray through the surfaces behind its first hit; every further front
+    hit on a diffuse surface is a shadow photon of the photon's source."""
+    pos, nrm, s = [], [], []
+    live = np.flatnonzero(tri >= 0)
+    oo, dd, ss = o[live] + t[live, None] * d[live], d[live], src[live]
+    for _ in range(SHADOW_LAYERS):
+        if not len(oo):
+            break
+        h = ps.isect.intersect(oo, dd, tmin=ps.offset)
+        got = np.flatnonzero(h.hit)
+        if not got.size:
+            break
+        tr = h.triangle[got]
+        p = oo[got] + h.t[got, None] * dd[got]
+        front = ~h.backface[got] & (ps.rho[ps.scene.material[tr]].max(axis=1) > 0)
+        pos.append(p[front])
+        nrm.append(ps.normal[tr][front])
+        s.append(ss[got][front])
+        oo, dd, ss = p, dd[got], ss[got]
+    if not pos:
+        return ShadowPhotons()
+    return ShadowPhotons(np.concatenate(pos), np.concatenate(nrm), np.concatenate(s))
+
+
+def _medium_step(medium, o, d, t, power, src, bounces, rng):
+    """Free flight through the medium up to the surface at t (inf: none). Returns (reaches
+    (m,) bool: the photon gets to its surface this step, the volume photons stored at the
+    interactions, the survivors (o, d, power, src, spec_only, bounces) or None): an interacting
+    photon survives with probability Y(albedo), its power times albedo / Y(albedo), in a
+    direction drawn from the phase function."""
+    ts, scattered = medium.sample_distance(o, d, t, rng)
+    ts = np.asarray(ts, dtype=np.float64)
+    scattered = np.asarray(scattered, dtype=bool)
+    if not scattered.any():
+        return np.ones(len(o), bool), _empty_hits(), None
+    i = np.flatnonzero(scattered)
+    p = o[i] + ts[i, None] * d[i]
+    vh = PhotonHits(p, d[i].copy(), power[i].copy(), np.zeros((i.size, 3)), src[i], bounces[i].copy(),
+                    np.zeros(i.size, bool))
+    sa = np.broadcast_to(np.asarray(medium.sigma_a, dtype=np.float64), (3,))
+    ss = np.broadcast_to(np.asarray(medium.sigma_s, dtype=np.float64), (3,))
+    albedo = np.where(sa + ss > 0, ss / np.maximum(sa + ss, 1e-300), 0.0)
+    pa = float(albedo @ LUMINOUS)
+    live = rng.random(i.size) < pa
+    j = i[live]
+    nxt = None
+    if j.size:
+        new_d = np.asarray(medium.sample_phase(np.ascontiguousarray(d[j]), rng), dtype=np.float64)
+        nxt = (p[live], new_d, power[j] * (albedo / pa)[None, :], src[j], np.zeros(j.size, bool),
+               bounces[j] + 1)
+    return ~scattered, vh, nxt
