@@ -57,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--exposure", type=float, help="PNG exposure (default: automatic)")
     r.add_argument("--direct", choices=["solution", "rays"], default="solution",
                    help="direct light from the solution, or recomputed by shadow rays")
+    r.add_argument("--indirect", choices=["solution", "gather", "photons"], default="solution",
+                   help="diffuse light at the first hit: read from the solution, or two-pass (shadow rays, "
+                   "caustic photon map and a final gather reading the solution or the global photon map)")
     r.add_argument("--preset", choices=PRESETS, help="solver preset when the scene is solved first")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
@@ -225,7 +228,8 @@ def cmd_render(args) -> int:
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     scene, sol = _scene_and_solution(args.scene, preset=args.preset, log=log)
     paths = render_views(scene, sol, args.out, view=args.view, samples=args.samples,
-                         exposure=args.exposure, direct=args.direct, progress=log is not None,
+                         exposure=args.exposure, direct=args.direct, indirect=args.indirect,
+                         preset=args.preset, progress=log is not None,
                          log=log)
     if log:
         log("wrote " + ", ".join(str(p) for p in paths))

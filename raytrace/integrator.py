@@ -277,7 +277,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                        scat, lit, gat, not two_pass)
             if two_pass:
                 _two_pass_hits(scene, caustic_map, global_map, rho_eff if global_map is not None else None,
-                               tri, back, gat, gathered, p, nrm, ray, n, weight, img)
+                               tri, back, gat, gathered, p, nrm, ray, n, weight, img,
+                               bool(psettings.precomputed))
             if use_direct:
                 sel = np.flatnonzero(gat if two_pass else lit)
                 if sel.size:
@@ -360,7 +361,7 @@ def gather_directions(nrm, rows, tu, g):
 
 
 def _two_pass_hits(scene, caustic_map, global_map, rho_eff, tri, back, gat, gathered, p, nrm, ray, n,
-                   weight, img):
+                   weight, img, precomputed=False):
     """The photon-map terms of a wavefront's hits: at the gathering hits (gat) the caustic map's
     irradiance times rho / pi; with a global map (``photons`` mode), at every other front hit
     on a diffuse material the map's rho_eff / pi E, times ``diffuse_share`` on a camera path
@@ -375,7 +376,7 @@ def _two_pass_hits(scene, caustic_map, global_map, rho_eff, tri, back, gat, gath
         mat = scene.material[np.maximum(tri, 0)]
         r = np.flatnonzero((tri >= 0) & ~back & ~gat & (rho_eff[mat].max(axis=1) > 0))
         if r.size:
-            E = global_map.irradiance(p[r], nrm[r])
+            E = global_map.lookup(p[r], nrm[r]) if precomputed else global_map.irradiance(p[r], nrm[r])
             f = rho_eff[mat[r]] / np.pi
             f = np.where(gathered[r][:, None], f, f * scene.diffuse_share[mat[r]])
             splat(img, ray[r], n, np.ascontiguousarray(weight[r]), np.ascontiguousarray(f), E)

@@ -1,7 +1,7 @@
 """Render a solved scene's views: the thin adapter from Scene + Solution to `raytrace.integrator`.
 
 `render_views` is what ``radiosity render SCENE -o OUT [--view NAME] [--samples N]
-[--exposure X] [--direct solution|rays]`` runs: for each ``[[views]]`` entry (or the one named)
+[--exposure X] [--direct solution|rays] [--indirect solution|gather|photons]`` runs: for each ``[[views]]`` entry (or the one named)
 it writes ``OUT/NAME.exr`` (float32 linear RGB, luminance in cd/m2 as Y) and ``OUT/NAME.png``
 (tone-mapped), both atomically.
 
@@ -41,6 +41,17 @@ What the arrays hold (see `raytrace.integrator`)
   share scales the indirect part consistently.
 * Motion: a surface's ``motion`` (metres per unit shutter time) displaces its elements by
   ``motion * time`` over the view's shutter; the solution is the one at time 0.
+* ``--indirect gather|photons`` (the two-pass modes of `raytrace.integrator`): the arrays are
+  the ``direct="solution"`` ones (the whole diffuse radiance (B - E) / pi), the photon maps are
+  built once per scene from the ``[photons]`` table and the preset
+  (`radiosity.scene.photons.photon_settings`) and shared by its views. At the first diffuse
+  hit of a camera path the renderer computes the direct light (shadow rays), the caustics (the
+  caustic map) and the indirect light (the final gather: the solution, or the global map, where
+  the gather rays land); it never reads the solution at that hit, so the solution's own
+  caustics there (``Solution.caustic``, Wallace image sources) are not used, and the caustic map
+  is the only carrier of light that reached that point from a source by way of specular surfaces
+  only. Where the gather rays land the solution (or the global map) is read whole: it carries
+  the caustics that were reflected diffusely once more. So every light path is counted once.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
@@ -55,6 +66,7 @@ import numpy as np
 from radiosity.errors import InputError
 
 DIRECT_MODES = ("solution", "rays")
+INDIRECT_MODES = ("solution", "gather", "photons")
 #: stratified points per element triangle, and light samples per point, for H_direct
 DIRECT_POINTS = 16
 DIRECT_LIGHT_SAMPLES = 16
@@ -205,7 +217,7 @@ def select_views(scene, view: str | None = None) -> list:
 def render_views(scene, solution, out_dir, *, view: str | None = None, samples: int | None = None,
                  exposure: float | None = None, direct: str = "solution", interpolate: bool = True,
                  max_depth: int | None = None, seed: int = 0, progress: bool = False,
-                 log=None) -> list[Path]:
+                 log=None, indirect: str = "solution", preset: str | None = None) -> list[Path]:
     """Render the scene's views and write ``OUT/NAME.exr`` and ``OUT/NAME.png`` for each.
 
     Parameters
@@ -219,6 +231,9 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
         rays, the solution's indirect part; see the module docstring on double counting)
     interpolate : smooth (vertex-interpolated) radiosity, else each element's constant value
     max_depth : specular path depth (None: `raytrace.integrator.DEFAULT_MAX_DEPTH`)
+    indirect : "solution" (the diffuse light read from the solution at the first hit), "gather"
+        or "photons" (two-pass: see the module docstring); preset : the photon preset (None:
+        the scene's solve preset)
     seed : random seed; progress : a progress bar; log : callable(str) for one line per view
 
     Returns
@@ -234,15 +249,33 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
         raise InputError(None, "--samples", f"must be a positive integer, got {samples}")
     if exposure is not None and not (np.isfinite(exposure) and exposure > 0):
         raise InputError(None, "--exposure", f"must be a positive number, got {exposure}")
+    if indirect not in INDIRECT_MODES:
+        raise InputError(None, "--indirect", f"'{indirect}' is not one of {', '.join(INDIRECT_MODES)}")
+    if indirect != "solution" and direct != "solution":
+        raise InputError(None, "--direct", f"'{direct}' applies to --indirect solution only "
+                         f"(--indirect {indirect} traces the direct light itself)")
     chosen = select_views(scene, view)
     cameras = [(v, camera_from_view(scene, v, i)) for i, v in chosen]
     arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
+    psettings = maps = None
+    if indirect != "solution":
+        from radiosity.scene.photons import photon_settings
+        from raytrace.photons import build_maps
+
+        psettings = photon_settings(scene, preset, seed=seed)
+        maps = build_maps(arrays, psettings, need_global=indirect == "photons")
+        if log:
+            st = maps.stats
+            parts = [f"{name} {st[name]['stored']} photons stored of {st[name]['emitted']}"
+                     for name in ("global", "caustic") if name in st]
+            log(f"photon maps: {', '.join(parts) or 'none needed'} in {st['seconds']:.1f} s")
     paths: list[Path] = []
     for v, cam in cameras:
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
-                                  max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth))
-        result = render(arrays, cam, settings)
+                                  max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth),
+                                  indirect=indirect, photons=psettings)
+        result = render(arrays, cam, settings, photon_maps=maps)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
             st = result.stats

@@ -17,6 +17,7 @@ from radiosity import tolerances
 from radiosity.errors import InputError
 from radiosity.scene.geometry import box_polygons, is_simple_polygon, polygon_normal_area
 from radiosity.scene.meshfiles import MeshFileError, read_mesh_file
+from radiosity.scene.photons import read_photons
 from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene, Surface, View
 
 
@@ -155,6 +156,7 @@ def load_scene(path) -> Scene:
     grids = _read_grids(top, scale)
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
+    photons = read_photons(top, scale)
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
@@ -163,7 +165,7 @@ def load_scene(path) -> Scene:
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit, referenced_files=files)
+                 length_unit=unit, referenced_files=files, photons=photons)
 
 
 def _read_materials(top: Table) -> list:

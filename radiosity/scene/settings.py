@@ -15,6 +15,16 @@ mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the sc
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
 
 The figures behind these choices are in the README (benchmarks/presets.py).
+
+The same presets size the photon maps of ``radiosity render --indirect gather|photons``
+(`PHOTON_PRESETS`; explicit ``[photons]`` keys override them, `radiosity.scene.photons`):
+
+| preset    | global photons | caustic photons | k   | gather rays per hit |
+|-----------|----------------|-----------------|-----|---------------------|
+| draft     | 50 000         | 20 000          | 30  | 4                   |
+| balanced  | 200 000        | 100 000         | 50  | 8                   |
+| fine      | 500 000        | 200 000         | 80  | 16                  |
+| reference | 2 000 000      | 500 000         | 100 | 64                  |
 """
 
 from __future__ import annotations
@@ -29,6 +39,13 @@ PRESETS = {
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
                  subdivision_threshold=0.15),
     "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6),
+}
+PHOTON_PRESETS = {
+    "draft": dict(global_photons=50_000, caustic_photons=20_000, volume_photons=20_000, k=30, gather=4),
+    "balanced": dict(global_photons=200_000, caustic_photons=100_000, volume_photons=100_000, k=50, gather=8),
+    "fine": dict(global_photons=500_000, caustic_photons=200_000, volume_photons=200_000, k=80, gather=16),
+    "reference": dict(global_photons=2_000_000, caustic_photons=500_000, volume_photons=500_000, k=100,
+                      gather=64),
 }
 BACKENDS = ("auto", "hemicube", "raycast")
 METHODS = ("gauss-seidel", "jacobi", "gmres")

@@ -35,7 +35,10 @@ class PhotonSettings:
     global_photons, caustic_photons, volume_photons : photons emitted for each map (0: none)
     k : nearest photons per estimate; max_radius : metres, or None (`MAX_RADIUS_FRACTION` times
     the scene diagonal); gather : final-gather rays per first diffuse hit (a jittered grid);
-    shadow_photons : skip shadow rays where the shadow map agrees; seed : int
+    shadow_photons : skip shadow rays where the shadow map agrees; precomputed : the final
+    gather reads the global map's precomputed estimates (`PhotonMap.lookup`: faster, biased
+    about +1 % toward bright regions on the Cornell box) instead of full k-nearest estimates;
+    seed : int
     """
 
     global_photons: int = 100_000
@@ -45,6 +48,7 @@ class PhotonSettings:
     max_radius: float | None = None
     gather: int = 16
     shadow_photons: bool = False
+    precomputed: bool = False
     seed: int = 0
 
     def __post_init__(self):

@@ -19,6 +19,7 @@ the photon's direction of travel and the direction toward the eye.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 #: Jensen's cone filter constant c >= 1 (1: the sharpest cone)
@@ -48,3 +49,42 @@ def volume_radiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, pha
     r = np.maximum(np.asarray(radius, dtype=np.float64), 1e-300)
     w = np.where(valid & np.isfinite(dist), phase, 0.0)
     return np.einsum("mk,mkc->mc", w, power) / (4.0 / 3.0 * np.pi * r ** 3)[:, None]
+
+
+@numba.njit(cache=True, nogil=True)
+def cone_irradiance_rows(dist, idx, count, max_radius, qn, pnormal, pdir, ppower, c, out):  # pragma: no cover
+    """`cone_irradiance` straight from a kd-tree answer, compiled: dist (m, k) m and idx (m, k)
+    of the k nearest photons (idx = count where none), query normals qn (m, 3); photon normals,
+    directions of travel and powers pnormal, pdir, ppower (count, 3); writes out (m, 3) lux.
+    The radius is the k-th distance, or ``max_radius`` where fewer than k were found."""
+    m, k = dist.shape
+    norm0 = (1.0 - 2.0 / (3.0 * c)) * np.pi
+    for q in range(m):
+        r = dist[q, k - 1]
+        if not r < np.inf:
+            r = max_radius
+        if r <= 0.0:
+            r = 1e-300
+        e0 = 0.0
+        e1 = 0.0
+        e2 = 0.0
+        for j in range(k):
+            i = idx[q, j]
+            if i >= count:
+                break
+            cn = pnormal[i, 0] * qn[q, 0] + pnormal[i, 1] * qn[q, 1] + pnormal[i, 2] * qn[q, 2]
+            if cn <= NORMAL_COS:
+                continue
+            cd = pdir[i, 0] * qn[q, 0] + pdir[i, 1] * qn[q, 1] + pdir[i, 2] * qn[q, 2]
+            if cd >= 0.0:
+                continue
+            w = 1.0 - dist[q, j] / (c * r)
+            if w <= 0.0:
+                continue
+            e0 += w * ppower[i, 0]
+            e1 += w * ppower[i, 1]
+            e2 += w * ppower[i, 2]
+        a = norm0 * r * r
+        out[q, 0] = e0 / a
+        out[q, 1] = e1 / a
+        out[q, 2] = e2 / a

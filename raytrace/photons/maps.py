@@ -2,6 +2,10 @@
 
 * `PhotonMap.irradiance(points, normals)`: the k-nearest cone-filtered irradiance estimate
   (`raytrace.photons.estimate`), within a maximum radius;
+* `PhotonMap.lookup(points, normals)`: the same estimate precomputed at every `PRECOMPUTE_EVERY`-th
+  photon (Christensen 1999, "Faster photon map global illumination") and read at the nearest
+  precomputed photon on a surface facing the same way -- what the final gather reads, where a
+  blurred estimate is enough and the full one would cost k neighbours per gather ray;
 * `ShadowMap.visibility(points)`: per source, whether the k nearest direct and shadow photons of
   that source are all direct (the source is visible: 1), all shadow photons (hidden: 0) or mixed
   or absent (-1: trace a shadow ray) -- Jensen's shadow photons.
@@ -13,11 +17,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .estimate import NORMAL_COS, cone_irradiance, volume_radiance
+from .estimate import CONE_C, NORMAL_COS, cone_irradiance_rows, volume_radiance
 from .tracing import PhotonHits, ShadowPhotons
 
 #: points per kd-tree query chunk (bounds the (chunk, k) arrays)
 QUERY_CHUNK = 1 << 15
+#: precomputed irradiance at every this many photons (`PhotonMap.lookup`)
+PRECOMPUTE_EVERY = 4
+#: precomputed photons examined per lookup for one on a surface facing the same way
+LOOKUP_CANDIDATES = 4
 
 
 def _tree(points: np.ndarray):
@@ -37,9 +45,53 @@ class PhotonMap:
         self.k = int(max(1, min(k, max(len(hits), 1))))
         self.max_radius = float(max_radius)
         self.tree = _tree(hits.position) if len(hits) else None
+        self._pre = None
 
     def __len__(self) -> int:
         return len(self.hits)
+
+    def precompute(self, every: int = PRECOMPUTE_EVERY):
+        """Irradiance at every ``every``-th photon (its own position and normal), and a kd-tree
+        over those photons; `lookup` reads them. Returns self."""
+        if self.tree is None:
+            return self
+        sel = np.arange(0, len(self.hits), max(1, int(every)))
+        pos = self.hits.position[sel]
+        nrm = self.hits.normal[sel]
+        self._pre = (_tree(pos), nrm, self.irradiance(pos, nrm))
+        return self
+
+    def lookup(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(m, 3) lux: the precomputed estimate of the nearest precomputed photon within the
+        maximum radius whose normal agrees (`NORMAL_COS`); the full `irradiance` where none does
+        (computes the precomputation on first use)."""
+        p = np.asarray(points, dtype=np.float64)
+        n = np.asarray(normals, dtype=np.float64)
+        out = np.zeros((len(p), 3))
+        if self.tree is None or not len(p):
+            return out
+        if self._pre is None:
+            self.precompute()
+        tree, nrm, E = self._pre
+        kc = min(LOOKUP_CANDIDATES, len(nrm))
+        missing = []
+        for a in range(0, len(p), QUERY_CHUNK):
+            s = slice(a, min(a + QUERY_CHUNK, len(p)))
+            d, i = tree.query(p[s], k=kc, distance_upper_bound=self.max_radius, workers=-1)
+            if kc == 1:
+                d, i = d[:, None], i[:, None]
+            found = np.isfinite(d)
+            ii = np.where(found, i, 0)
+            ok = found & ((nrm[ii] * n[s][:, None, :]).sum(axis=2) > NORMAL_COS)
+            first = np.argmax(ok, axis=1)
+            has = ok[np.arange(len(first)), first]
+            rows = np.arange(s.start, s.stop)
+            out[rows[has]] = E[ii[has, first[has]]]
+            missing.append(rows[~has])
+        miss = np.concatenate(missing)
+        if miss.size:
+            out[miss] = self.irradiance(p[miss], n[miss])
+        return out
 
     def _query(self, points):
         d, i = self.tree.query(points, k=self.k, distance_upper_bound=self.max_radius, workers=-1)
@@ -55,17 +107,17 @@ class PhotonMap:
         if self.tree is None or not len(p):
             return out
         h = self.hits
-        for a in range(0, len(p), QUERY_CHUNK):
-            s = slice(a, min(a + QUERY_CHUNK, len(p)))
+        # only points with a photon within the radius need the k-nearest search
+        near = np.isfinite(self.tree.query(p, k=1, distance_upper_bound=self.max_radius, workers=-1)[0])
+        idx = np.flatnonzero(near)
+        for a in range(0, idx.size, QUERY_CHUNK):
+            s = idx[a:a + QUERY_CHUNK]
             d, i = self._query(p[s])
-            found = np.isfinite(d)
-            ii = np.where(found, i, 0)
-            nn = n[s][:, None, :]
-            valid = found & (np.einsum("mkc,mkc->mk", h.normal[ii], np.broadcast_to(nn, h.normal[ii].shape)) > NORMAL_COS) \
-                & (np.einsum("mkc,mkc->mk", h.direction[ii], np.broadcast_to(nn, h.direction[ii].shape)) < 0)
-            full = found[:, -1]
-            radius = np.where(full, np.where(full, d[:, -1], 0.0), self.max_radius)
-            out[s] = cone_irradiance(d, radius, h.power[ii], valid)
+            res = np.empty((len(s), 3))
+            cone_irradiance_rows(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), len(h),
+                                 self.max_radius, np.ascontiguousarray(n[s]), h.normal, h.direction,
+                                 h.power, CONE_C, res)
+            out[s] = res
         return out
 
     def in_scattered(self, points: np.ndarray, view_dirs: np.ndarray, phase) -> np.ndarray:
