@@ -161,6 +161,16 @@ class PointEmitter(Emitter):
         origins = np.broadcast_to(np.asarray(self.position, dtype=np.float64), dirs.shape).copy()
         return origins, dirs, w[:, None] * np.asarray(self.color, dtype=np.float64)[None, :]
 
+    def sample_inverse(self, directions: np.ndarray) -> np.ndarray:
+        """(m, 2) u in [0, 1) that `sample` maps to the unit world directions (m, 3) (its
+        inverse: u0 = (1 - z) / 2, u1 = phi / 2 pi), so a projection map over u can mark the
+        cells that lead toward given points."""
+        d = np.asarray(directions, dtype=np.float64)
+        u0 = 0.5 * (1.0 - np.clip(d[:, 2], -1.0, 1.0))
+        u1 = np.mod(np.arctan2(d[:, 1], d[:, 0]) / (2.0 * math.pi), 1.0)
+        top = np.nextafter(1.0, 0.0)
+        return np.stack([np.minimum(u0, top), np.minimum(u1, top)], axis=1)
+
     def mirrored(self, plane_point, plane_normal) -> "PointEmitter":
         """The image of this luminaire in a plane (Wallace et al.'s virtual source): position
         reflected, frame reflected (a left-handed frame), so its intensity toward a point x is

@@ -5,8 +5,9 @@ A point source's `raytrace.emitters.PointEmitter.sample` turns u in [0, 1)^2 int
 the map is a grid of ``rows x cols`` cells over that u square. A cell is marked when any of
 ``sub x sub`` probe rays through it first hits a material that scatters specularly (mirror,
 glossy, pane or glass, either side), and the marks are then dilated by one cell (the row and
-column neighbours, the column index wrapping), so an object smaller than a cell between two
-probes is still found where it spans a cell boundary. Caustic photons take u uniform over the
+column neighbours, the column index wrapping). The cells of the directions toward the vertices
+and centroids of every specular triangle are marked too (`PointEmitter.sample_inverse`), so an
+object smaller than a cell is found wherever it lies. Caustic photons take u uniform over the
 marked cells; their weights are multiplied by the marked fraction of the square (the density of
 u there is 1 / fraction), which keeps the caustic estimate unbiased for every specular object
 the probes see. The group of emitting triangles has no map: its caustic photons leave in every
@@ -49,6 +50,14 @@ class ProjectionMap:
             spec[ok] = ps.scatters[ps.scene.material[h.triangle[ok]]]
             grid = np.zeros(rows * cols, bool)
             grid[cell[spec]] = True
+            # the cells toward every specular triangle's corners and centroid
+            tri = ps.scene.triangles[ps.scatters[ps.scene.material]]
+            if len(tri):
+                pts = np.concatenate([tri.reshape(-1, 3), tri.mean(axis=1)])
+                v = pts - np.asarray(src.position, dtype=np.float64)
+                v /= np.maximum(np.linalg.norm(v, axis=1), 1e-300)[:, None]
+                uv = src.sample_inverse(v)
+                grid[(uv[:, 0] * rows).astype(np.int64) * cols + (uv[:, 1] * cols).astype(np.int64)] = True
             grid = grid.reshape(rows, cols)
             dil = grid.copy()
             dil[1:] |= grid[:-1]
