@@ -21,6 +21,12 @@ For the Cornell box and the office (sample_rooms/), at 960 x 540:
    in spp) the table gives the samples and the time Mitsuba needs to reach our 16-sample RMSE,
    and the RMSE Mitsuba reaches in our render time (equal time). The same numbers relative to our
    own converged image (``--ref-spp`` of ours) show our noise alone.
+5. The render modes (``--indirect``): at the same resolution and samples, ``solution``,
+   ``gather`` (direct by shadow rays, final gather reading the solution) and ``photons`` (final
+   gather reading the global photon map), each: render time, the photon maps' build time (once
+   per scene, shared by the views) and RMSE against the Mitsuba reference -- the measurement
+   behind the default mode. Photon counts and gather rays are the ``--preset``'s
+   (`radiosity.scene.settings.PHOTON_PRESETS`).
 
 The office's three photometric (IES) downlights are left out of both renderers (Mitsuba has no
 photometric-web emitter; its panels remain). Mitsuba does not report a ray count, so its column
@@ -119,10 +125,11 @@ class MitsubaScene:
 # ---------------------------------------------------------------------------------------------
 
 
-def ours(arrays, camera, spp, seed=0, direct="solution"):
+def ours(arrays, camera, spp, seed=0, direct="solution", indirect="solution", maps=None, photons=None):
     from raytrace.integrator import RenderSettings, render
 
-    res = render(arrays, camera, RenderSettings(samples=int(spp), seed=seed, direct=direct))
+    res = render(arrays, camera, RenderSettings(samples=int(spp), seed=seed, direct=direct, indirect=indirect,
+                                                photons=photons), photon_maps=maps)
     return res.image, res.stats["seconds"], res.stats
 
 
@@ -130,7 +137,7 @@ def with_resolution(camera, res):
     return dataclasses.replace(camera, resolution=tuple(res))
 
 
-def bench_scene(name, path, args, out: Path, rows: list, conv_rows: list):
+def bench_scene(name, path, args, out: Path, rows: list, conv_rows: list, mode_rows: list | None = None):
     from radiosity.pipeline import scene_settings, solve_scene
     from radiosity.results.render import camera_from_view, scene_arrays
     from radiosity.scene.load import load_scene
@@ -184,6 +191,25 @@ def bench_scene(name, path, args, out: Path, rows: list, conv_rows: list):
         own_noise2 = float(np.mean((luminance(own_a) - luminance(own_b)) ** 2)) / 4.0
         m_pts = []
         o_pts = {}
+        if mode_rows is not None:
+            from radiosity.scene.photons import photon_settings
+            from raytrace.photons import build_maps
+
+            ps = photon_settings(scene, args.preset)
+            t0 = time.perf_counter()
+            maps = {"gather": build_maps(arrays, ps, need_global=False)}
+            t_maps = {"gather": time.perf_counter() - t0, "solution": 0.0}
+            t0 = time.perf_counter()
+            maps["photons"] = build_maps(arrays, ps, need_global=True)
+            t_maps["photons"] = time.perf_counter() - t0
+            maps["solution"] = None
+            ours(arrays, with_resolution(cc, (16, 9)), 1, indirect="gather", maps=maps["gather"], photons=ps)
+            for mode in ("solution", "gather", "photons"):
+                for spp in args.conv_spp:
+                    im, tm_, st_ = ours(arrays, cc, spp, seed=7, indirect=mode, maps=maps[mode], photons=ps)
+                    mode_rows.append([name, mode, spp, f"{tm_:.3f}", f"{t_maps[mode]:.2f}",
+                                      f"{tm_ + t_maps[mode]:.3f}", f"{rmse(im, ref, noise2):.2f}",
+                                      f"{st_['rays']['total'] / 1e6:.2f}"])
         for spp in args.conv_spp:
             io, to, _ = ours(arrays, cc, spp, seed=7)
             ir, tr, _ = ours(arrays_rays, cc, spp, seed=7, direct="rays")
@@ -227,6 +253,7 @@ def main(argv=None):
     p.add_argument("--ref-spp", type=int, default=512)
     p.add_argument("--out", type=Path, default=None, help="folder for the EXR images")
     p.add_argument("--quick", action="store_true", help="480 x 270, reference 128 spp")
+    p.add_argument("--no-modes", action="store_true", help="skip the --indirect modes table")
     args = p.parse_args(argv)
     if args.quick:
         args.res, args.conv_res, args.ref_spp, args.conv_spp = [480, 270], [160, 90], 128, [1, 4, 16]
@@ -236,9 +263,10 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     mitsuba_module()
     t_start = time.perf_counter()
-    rows, conv_rows, summaries = [], [], []
+    rows, conv_rows, summaries, mode_rows = [], [], [], []
     for name in args.scenes:
-        summaries.append(bench_scene(name, SCENES[name], args, out, rows, conv_rows))
+        summaries.append(bench_scene(name, SCENES[name], args, out, rows, conv_rows,
+                                     None if args.no_modes else mode_rows))
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"\n{args.res[0]} x {args.res[1]}, {cpus} CPUs, preset {args.preset}; images in {out}\n")
     print(table(["scene", "renderer", "spp", "time (s)", "Mrays/s", "Msamples/s",
@@ -261,6 +289,11 @@ def main(argv=None):
     print(table(["scene", "ours 16 spp: time -> RMSE", "Mitsuba to the same RMSE",
                  "time ratio (render / with our solve)",
                  "Mitsuba in our time -> RMSE", "our solve (once per scene)"], srows))
+    if mode_rows:
+        print(f"\nRender modes (--indirect) at {args.conv_res[0]} x {args.conv_res[1]}, RMSE of Y (cd/m2) against "
+              f"the same Mitsuba reference; maps = photon-map build time (once per scene)\n")
+        print(table(["scene", "indirect", "spp", "render (s)", "maps (s)", "total (s)", "RMSE", "M rays"],
+                    mode_rows))
     print(f"\n(Mitsuba's equal-RMSE and equal-time figures are from its measured points, RMSE^2 = "
           f"s^2 / spp and time linear in spp.) Total benchmark time {time.perf_counter() - t_start:.0f} s.")
 

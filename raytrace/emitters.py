@@ -106,6 +106,10 @@ class Emitter(ABC):
         """Shadow segments from points (m, 3) with unit normals (m, 3) to the emitter."""
 
 
+#: (rows, cols) of the equal-area grid `PointEmitter.sample_photometric` tabulates intensity on
+PHOTOMETRIC_GRID = (32, 64)
+
+
 def _sphere(u: np.ndarray) -> np.ndarray:
     """(n, 3) unit directions uniform on the sphere from u (n, 2) in [0, 1)."""
     z = 1.0 - 2.0 * u[:, 0]
@@ -160,6 +164,41 @@ class PointEmitter(Emitter):
         w = 4.0 * math.pi * self.candela(dirs)
         origins = np.broadcast_to(np.asarray(self.position, dtype=np.float64), dirs.shape).copy()
         return origins, dirs, w[:, None] * np.asarray(self.color, dtype=np.float64)[None, :]
+
+    def sample_photometric(self, u: np.ndarray):
+        """Rays importance-sampled by the photometric distribution, from u (n, 2) in [0, 1):
+        a cell of `PHOTOMETRIC_GRID` equal-area cells of `sample`'s (u0, u1) square is picked
+        with probability p ~ 0.9 (its mean intensity share) + 0.1 / cells (defensive: every
+        direction with light keeps a density), the point uniform in it; weights
+        4 pi I(direction) / (p cells) color lm, with mean flux() and nearly equal powers."""
+        u = np.asarray(u, dtype=np.float64)
+        prob, cdf = self._photometric_table()
+        rows, cols = PHOTOMETRIC_GRID
+        k = np.minimum(np.searchsorted(cdf, u[:, 0] * cdf[-1], side="right"), len(cdf) - 1)
+        lo = np.where(k > 0, cdf[np.maximum(k - 1, 0)], 0.0)
+        f = np.clip((u[:, 0] - lo) / np.maximum(prob[k], 1e-300), 0.0, np.nextafter(1.0, 0.0))
+        r, c = np.divmod(k, cols)
+        uu = np.stack([(r + f) / rows, (c + u[:, 1]) / cols], axis=1)
+        dirs = _sphere(uu)
+        w = 4.0 * math.pi * self.candela(dirs) / (prob[k] * rows * cols)
+        origins = np.broadcast_to(np.asarray(self.position, dtype=np.float64), dirs.shape).copy()
+        return origins, dirs, w[:, None] * np.asarray(self.color, dtype=np.float64)[None, :]
+
+    def _photometric_table(self):
+        """(prob (cells,), cdf (cells,)) of `sample_photometric`, computed once per emitter."""
+        cached = self.__dict__.get("_photometric")
+        if cached is None:
+            rows, cols = PHOTOMETRIC_GRID
+            s = 4
+            i, j, a, b = np.meshgrid(np.arange(rows), np.arange(cols), np.arange(s), np.arange(s), indexing="ij")
+            uu = np.stack([((i + (a + 0.5) / s) / rows).ravel(), ((j + (b + 0.5) / s) / cols).ravel()], axis=1)
+            mean = self.candela(_sphere(uu)).reshape(rows * cols, s * s).mean(axis=1)
+            total = mean.sum()
+            uniform = np.full(rows * cols, 1.0 / (rows * cols))
+            prob = uniform if total <= 0 else 0.9 * mean / total + 0.1 * uniform
+            cached = (prob, np.cumsum(prob))
+            object.__setattr__(self, "_photometric", cached)
+        return cached
 
     def sample_inverse(self, directions: np.ndarray) -> np.ndarray:
         """(m, 2) u in [0, 1) that `sample` maps to the unit world directions (m, 3) (its

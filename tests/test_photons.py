@@ -98,6 +98,34 @@ def test_furnace_photons_conserve_flux_with_equal_powers():
     assert E.mean() == pytest.approx(B, rel=0.15)
 
 
+class CosineDownlight:
+    """I(d) = I0 max(-z, 0) in the luminaire frame: flux pi I0 (a Lambertian downlight)."""
+
+    def __init__(self, i0):
+        self.i0 = i0
+
+    def intensity_dir(self, d):
+        return self.i0 * np.maximum(-np.asarray(d)[:, 2], 0.0)
+
+    def flux(self):
+        return math.pi * self.i0
+
+
+def test_point_emitter_photometric_sampling_is_unbiased_with_nearly_equal_powers():
+    """`PointEmitter.sample_photometric`: the mean weight is the flux pi I0 (200 000 samples of a
+    weight whose relative spread is ~ 0.25: 0.2 % tolerance), no photon leaves where the
+    intensity is 0 with a weight, and the powers' spread is a fifth of uniform sampling's
+    (4 pi I(d) over the sphere: relative spread sqrt(16 / 6 - 1) ~ 1.29)."""
+    e = PointEmitter(position=np.zeros(3), table=CosineDownlight(100.0), color=np.array([1.0, 0.5, 0.25]))
+    rng = np.random.default_rng(0)
+    _, d, w = e.sample_photometric(rng.random((200_000, 2)))
+    np.testing.assert_allclose(w.mean(axis=0), e.flux(), rtol=2e-3)
+    assert np.all(w[d[:, 2] > 0] == 0)
+    _, _, wu = e.sample(rng.random((200_000, 2)))
+    spread = w[:, 0].std() / w[:, 0].mean()
+    assert spread < 0.2 * (wu[:, 0].std() / wu[:, 0].mean())
+
+
 # ---------------------------------------------------------------------------------------------
 # a furnace room renders at E / (1 - rho) / pi in every mode
 

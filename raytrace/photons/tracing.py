@@ -7,7 +7,8 @@ Sources and powers
 ------------------
 The sources are those of the renderer's shadow rays, `raytrace.lights.Lights`: source 0 is the
 group of emitting triangles (one `AreaEmitter`, its triangles picked by power), sources 1, 2, ...
-the point luminaires (`PointEmitter`, sampled by their photometric distribution:
+the point luminaires (`PointEmitter`, importance-sampled by their photometric distribution:
+`PointEmitter.sample_photometric`; caustic photons through a projection map over
 `PointEmitter.sample`). A trace of n photons gives each source a share in proportion to its
 luminous flux, so every photon leaves with the same luminous power ``Phi_Y / n`` (lm); its RGB
 power is the emitter's sample weight over the source's photon count (their sum is the source's
@@ -201,8 +202,8 @@ def emit(ps: PhotonScene, n: int, rng: np.random.Generator, *, projection: Proje
                 continue
             oo, dd, ww = src.sample(u)
             ww = ww * frac
-        else:
-            oo, dd, ww = src.sample(rng.random((c, 2)))
+        else:  # importance-sampled by the photometric distribution: nearly equal powers
+            oo, dd, ww = src.sample_photometric(rng.random((c, 2)))
         o.append(oo)
         d.append(dd)
         w.append(ww / c)
