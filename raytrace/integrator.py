@@ -65,6 +65,27 @@ At a front-face hit on a surface (rays hit both sides; the back of a one-sided s
   path, one cosine-distributed ray per sample (weight rho) replaces the solution read there;
   what it brings back is read from the solution where it lands (one gather per path).
 
+Two-pass modes (``indirect="gather"|"photons"``, Jensen 1996; the photon maps of
+`raytrace.photons`): the scene's arrays hold the whole diffuse radiance (direct="solution"). At
+the first hit of a camera path on a purely diffuse material (after any specular bounces):
+
+    L = Le + rho / pi (E_direct + E_caustic) + rho * mean over G gather rays of L_d(landing)
+
+* ``E_direct`` by shadow rays (as ``direct="rays"``), straight from the emitters only; with
+  ``PhotonSettings.shadow_photons`` no ray is traced to a source where the shadow map's k
+  nearest photons of that source are all direct or all shadow photons;
+* ``E_caustic`` from the caustic map: light from the sources by way of specular surfaces only;
+* G = ``PhotonSettings.gather`` cosine-distributed final-gather rays per sample (a jittered grid
+  shifted by the sample's table entry, so the pixel's N x G rays stay stratified), weight rho / G;
+  where they land ``L_d`` is the diffuse radiance that has been reflected diffusely at least
+  once -- the solution's (B - E) / pi (``gather``) or rho_eff E_global / pi from the global
+  photon map (``photons``), never the landing's own emission (that light is E_direct or, by
+  way of a mirror, E_caustic). A gather ray that meets a mirror or glass goes on specularly.
+  Every path from a source to the eye is thus counted once: by its last segment into the
+  gathering point (straight: shadow ray; specular-only chain: caustic map; from a diffuse
+  surface: gather). In ``photons`` mode every other read of the solution (a camera path's hit
+  on a material with a specular part, a gathered path's landing) reads the global map instead.
+
 A path ends on a miss (black background), a back face of an opaque surface, a purely diffuse
 surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
 (Cook's weight threshold; the light lost is below that weight times the radiance it would have
@@ -131,9 +152,9 @@ class RenderSettings:
         diffuse radiance by the renderer's own transport, independent of the mesh there
     light_sampling : "all" (a shadow ray to the emitters and one to every point luminaire per
         hit) or "one" (one shadow ray per hit to a source chosen by flux), for direct="rays"
-    indirect : "solution" (the above), "gather" or "photons" (two-pass: see `render_two_pass`
-        in the module docstring); the last two need direct="solution" arrays (the whole diffuse
-        radiance) and trace the direct light themselves
+    indirect : "solution" (the above), "gather" or "photons" (the two-pass modes of the module
+        docstring); the last two need direct="solution" arrays (the whole diffuse radiance) and
+        trace the direct light themselves
     photons : `raytrace.photons.PhotonSettings` of the two-pass modes (counts, k, radius, final
         gather rays per hit, shadow photons); None: its defaults
     """
