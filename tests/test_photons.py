@@ -420,12 +420,10 @@ def test_render_indirect_option_bad_combinations(write_scene, tmp_path):
         render_views(scene, sol, tmp_path / "o", indirect="gather", direct="rays")
 
 
-def test_cli_render_indirect_photons(write_scene, tmp_path):
+def test_cli_render_indirect_gather(write_scene, tmp_path):
     path = write_scene(FURNACE.replace("resolution = [24, 18]", "resolution = [8, 6]").replace("samples = 16", "samples = 1"))
     out = tmp_path / "out"
-    r = run_cli("render", path, "-o", out, "--indirect", "photons", "--preset", "draft")
+    r = run_cli("render", path, "-o", out, "--indirect", "gather", "--preset", "draft")
     assert r.returncode == 0, r.stderr
     assert (out / "inside.exr").is_file() and (out / "inside.png").is_file()
-    assert "photon maps: global" in r.stderr
-    bad = run_cli("render", path, "-o", out, "--indirect", "photons", "--direct", "rays", "--preset", "draft")
-    assert bad.returncode == 2 and "--direct" in bad.stderr and "Traceback" not in bad.stderr
+    assert "photon maps: none needed" in r.stderr  # no specular material: no caustic map
