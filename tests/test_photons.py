@@ -126,6 +126,31 @@ def test_point_emitter_photometric_sampling_is_unbiased_with_nearly_equal_powers
     assert spread < 0.2 * (wu[:, 0].std() / wu[:, 0].mean())
 
 
+def test_cone_filter_estimate_is_unbiased_for_a_uniform_density():
+    """Photons of power P spread uniformly (stratified: one per cell of a 400 x 400 grid) over a
+    unit square: the cone-filtered k-nearest estimate is the density times P, E = n P / A, at
+    interior points (0.5 %: the stratified density has no Poisson noise, only the disc's
+    discreteness); photons arriving from behind the surface or lying on a surface at 90 degrees
+    do not count; beyond the maximum radius of every photon the estimate is 0."""
+    from raytrace.photons.tracing import PhotonHits
+
+    rng = np.random.default_rng(2)
+    g = 400
+    i, j = np.meshgrid(np.arange(g), np.arange(g))
+    pos = np.c_[(i.ravel() + rng.random(g * g)) / g, (j.ravel() + rng.random(g * g)) / g, np.zeros(g * g)]
+    m = len(pos)
+    down = np.tile([0, 0, -1.0], (m, 1))
+    up = np.tile([0, 0, 1.0], (m, 1))
+    hits = PhotonHits(pos, down, np.full((m, 3), 2.0), up, np.zeros(m, int), np.ones(m, int), np.zeros(m, bool))
+    pmap = PhotonMap(hits, k=100, max_radius=0.1)
+    q = np.c_[rng.uniform(0.2, 0.8, (200, 2)), np.zeros(200)]
+    E = pmap.irradiance(q, np.tile([0, 0, 1.0], (200, 1)))[:, 1]
+    assert E.mean() == pytest.approx(2.0 * m, rel=0.005)
+    assert np.all(pmap.irradiance(q, np.tile([0, 0, -1.0], (200, 1))) == 0)  # the back side
+    assert np.all(pmap.irradiance(q, np.tile([1.0, 0, 0], (200, 1))) == 0)  # a wall at 90 degrees
+    assert np.all(pmap.irradiance(q + [0, 0, 0.5], np.tile([0, 0, 1.0], (200, 1))) == 0)  # out of reach
+
+
 # ---------------------------------------------------------------------------------------------
 # a furnace room renders at E / (1 - rho) / pi in every mode
 

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .maps import PhotonMap, ShadowMap
 from .projection import ProjectionMap
 from .tracing import PhotonHits, PhotonScene, ShadowPhotons, TraceResult, trace

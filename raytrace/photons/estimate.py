@@ -28,18 +28,6 @@ CONE_C = 1.0
 NORMAL_COS = 0.7
 
 
-def cone_irradiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, valid: np.ndarray,
-                    c: float = CONE_C) -> np.ndarray:
-    """(m, 3) lux from the k nearest photons of m queries.
-
-    dist : (m, k) m (inf where none); radius : (m,) m, the estimate's disc radius;
-    power : (m, k, 3) lm; valid : (m, k) bool, the photon counts (filters above)."""
-    r = np.maximum(np.asarray(radius, dtype=np.float64), 1e-300)
-    w = np.where(valid, np.clip(1.0 - np.where(np.isfinite(dist), dist, 0.0) / (c * r[:, None]), 0.0, 1.0), 0.0)
-    norm = (1.0 - 2.0 / (3.0 * c)) * np.pi * r * r
-    return np.einsum("mk,mkc->mc", w, power) / norm[:, None]
-
-
 def volume_radiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, phase: np.ndarray,
                     valid: np.ndarray) -> np.ndarray:
     """(m, 3) cd/m2 per metre: sigma_s L_i, the radiance scattered into the eye ray per unit
@@ -52,8 +40,8 @@ def volume_radiance(dist: np.ndarray, radius: np.ndarray, power: np.ndarray, pha
 
 
 @numba.njit(cache=True, nogil=True)
-def cone_irradiance_rows(dist, idx, count, max_radius, qn, pnormal, pdir, ppower, c, out):  # pragma: no cover
-    """`cone_irradiance` straight from a kd-tree answer, compiled: dist (m, k) m and idx (m, k)
+def cone_irradiance(dist, idx, count, max_radius, qn, pnormal, pdir, ppower, c, out):  # pragma: no cover
+    """The cone-filtered estimate above straight from a kd-tree answer: dist (m, k) m and idx (m, k)
     of the k nearest photons (idx = count where none), query normals qn (m, 3); photon normals,
     directions of travel and powers pnormal, pdir, ppower (count, 3); writes out (m, 3) lux.
     The radius is the k-th distance, or ``max_radius`` where fewer than k were found."""

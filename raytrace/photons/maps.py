@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .estimate import CONE_C, NORMAL_COS, cone_irradiance_rows, volume_radiance
+from .estimate import CONE_C, NORMAL_COS, cone_irradiance, volume_radiance
 from .tracing import PhotonHits, ShadowPhotons
 
 #: points per kd-tree query chunk (bounds the (chunk, k) arrays)
@@ -114,7 +114,7 @@ class PhotonMap:
             s = idx[a:a + QUERY_CHUNK]
             d, i = self._query(p[s])
             res = np.empty((len(s), 3))
-            cone_irradiance_rows(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), len(h),
+            cone_irradiance(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), len(h),
                                  self.max_radius, np.ascontiguousarray(n[s]), h.normal, h.direction,
                                  h.power, CONE_C, res)
             out[s] = res

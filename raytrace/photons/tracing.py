@@ -230,7 +230,6 @@ def trace(ps: PhotonScene, n: int, *, mode: str = "global", seed: int = 0, mediu
         raise ValueError(f"mode must be one of {MODES}")
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    sc = ps.scene
     o, d, power, src, counts = emit(ps, int(n), rng, projection=projection if mode == "caustic" else None)
     m0 = len(o)
     bounces = np.zeros(m0, np.int64)
