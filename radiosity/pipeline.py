@@ -109,6 +109,14 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             emit_direct, emitter_info["cached"] = _emitter_direct_cached(
                 mesh, emitters, ff.hidden, use_cache, cache_folder)
         say(f"emitter light: {len(emitters)} emitting polygons by shadow rays")
+    daylight_info, caustic = None, None
+    if scene.sky is not None or scene.sun is not None:
+        from radiosity.daylight.stage import first_shot
+
+        with timer.stage("daylight"):  # sky and sun: open gaps -> direct, panes -> caustic
+            dl_open, caustic, daylight_info = first_shot(scene, mesh, spec, ff.hidden)
+            direct = direct + (dl_open + caustic)[:, None]
+        say(f"daylight: {', '.join(daylight_info['ran']) or 'nothing above the horizon'}")
     with timer.stage("solve"):
         result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
     refinement = None
@@ -123,6 +131,10 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
+            if daylight_info is not None:  # the pane part on the refined mesh
+                from radiosity.daylight.stage import first_shot
+
+                caustic = first_shot(scene, mesh, spec, ff.hidden)[1]
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -165,13 +177,20 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
                    + (["wallace_passes"] if "mirror_passes" in ff.stats else [])
                    + (["direct_light"] if sources else [])
-                   + (["emitter_light"] if emitters else []) + ["solve"]
+                   + (["emitter_light"] if emitters else [])
+                   + (daylight_info["ran"] if daylight_info else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
-                   "skipped": _skipped(scene, emitter_info)},
+                   "skipped": {**_skipped(scene, emitter_info),
+                               **(daylight_info["skipped"] if daylight_info else
+                                  {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"})}},
         "timings": timer.stages,
     }
+    if daylight_info is not None:
+        summary["daylight"] = {k: v for k, v in daylight_info.items() if k not in ("ran", "skipped")}
+    if caustic is not None:  # light through panes is caustic, not direct
+        direct = np.clip(direct - caustic[:, None], 0.0, None)
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
-                    irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
+                    irradiance=H, direct=direct, caustic=caustic, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                     surface_id=mesh.elem_surface, material_id=mesh.elem_material,
                     patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
@@ -330,6 +349,10 @@ class _RefinementPasses:
 
     def direct(self, sub, hidden):
         out = np.zeros((sub.n_elements, 3))
+        if self.scene.sky is not None or self.scene.sun is not None:
+            from radiosity.daylight.stage import refined
+
+            out += refined(sub, self.scene, self.spec, hidden)
         if self.sources:
             from radiosity.transport.luminaires import scene_mirrors
 

@@ -65,7 +65,8 @@ At a front-face hit on a surface (rays hit both sides; the back of a one-sided s
   path, one cosine-distributed ray per sample (weight rho) replaces the solution read there;
   what it brings back is read from the solution where it lands (one gather per path).
 
-A path ends on a miss (black background), a back face of an opaque surface, a purely diffuse
+A path ends on a miss (black background, or the ``environment``'s sky and ground:
+`raytrace.environment`), a back face of an opaque surface, a purely diffuse
 surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
 (Cook's weight threshold; the light lost is below that weight times the radiance it would have
 found).
@@ -169,8 +170,10 @@ class RenderResult:
     stats: dict
 
 
-def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None) -> RenderResult:
-    """Render ``scene`` through ``camera``.
+def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None, *,
+           environment=None) -> RenderResult:
+    """Render ``scene`` through ``camera``; a path that leaves the scene sees ``environment``
+    (a `raytrace.environment.Environment`: sky and ground) where given, else black.
 
     Returns a `RenderResult`: the (h, w, 3) float64 image in cd/m2 and ``stats``: ``seconds``,
     ``rays`` (camera, specular, shadow, total), ``mrays_per_s``, ``samples``, ``resolution``.
@@ -225,6 +228,11 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
             if depth:
                 counts["specular"] += len(ray)
             tri, t, back = tracer.intersect(o, d, tm if moving else None)
+            if environment is not None:  # escaped paths see the sky and the ground
+                miss = np.flatnonzero(tri < 0)
+                if miss.size:
+                    splat(img, ray[miss], n, np.ascontiguousarray(weight[miss]),
+                          np.ones((miss.size, 3)), environment.radiance(d[miss]))
             k = len(ray)
             p = np.empty((k, 3))
             nrm = np.empty((k, 3))

@@ -50,6 +50,7 @@ class GridResult:
     axes: tuple
     dropped: int = 0
     caustic: np.ndarray | None = None
+    unobstructed: float | None = None  # lux, E_h of the unobstructed sky and sun ([sky] scenes)
 
     def __post_init__(self):
         if self.caustic is None:
@@ -62,6 +63,14 @@ class GridResult:
 
     def stats(self) -> dict:
         return illuminance_stats(self.illuminance)
+
+    @property
+    def daylight_factor(self) -> np.ndarray | None:
+        """(k,) percent, 100 x illuminance / the unobstructed horizontal illuminance under the
+        same sky and sun; None where the scene has no [sky]."""
+        if self.unobstructed is None or self.unobstructed <= 0:
+            return None
+        return 100.0 * self.illuminance / self.unobstructed
 
 
 def illuminance_stats(values: np.ndarray) -> dict:
@@ -244,6 +253,10 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     mirrors = scene_mirrors(scene) if depth >= 1 else []
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
+    from radiosity.daylight.sky_light import GRID_SKY_RAYS, Openings, scene_daylight
+
+    daylight = scene_daylight(scene)  # sky and sun: open gaps -> direct, panes -> caustic
+    openings = Openings(rays.engine, rays.tri_elem, rays.normals, rays.spec, rays.offset)
     out = []
     for grid in scene.grids:
         pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays, scene.path)
@@ -256,11 +269,17 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
                 h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset,
                                          visibility=visibility)
             direct += h[:, None] * src.color
+        caustic = None
+        if daylight is not None:
+            d_open, d_panes = daylight.irradiance(pts, normals, openings, max(n_rays, GRID_SKY_RAYS))
+            direct += d_open[:, None]
+            caustic = np.repeat(d_panes[:, None], 3, axis=1)
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
                                    specular_threshold=threshold)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
                               indirect=indirect, shape=shape, index=index, axes=axes,
-                              dropped=int(shape[0] * shape[1] - len(pts))))
+                              dropped=int(shape[0] * shape[1] - len(pts)), caustic=caustic,
+                              unobstructed=daylight.unobstructed if scene.sky is not None else None))
     return out
 
 
@@ -275,6 +294,14 @@ def _specular_bounds(sol: Solution, settings) -> tuple[int, float]:
     fields = Settings.__dataclass_fields__
     return (int(solved.get("specular_depth", fields["specular_depth"].default)),
             float(solved.get("specular_threshold", fields["specular_threshold"].default)))
+
+
+def daylight_stats(df: np.ndarray) -> dict:
+    """DF_avg, DF_min, DF_max, DF_median (percent) of a grid's daylight factors (k,)."""
+    if len(df) == 0:
+        return {"DF_avg": 0.0, "DF_min": 0.0, "DF_max": 0.0, "DF_median": 0.0}
+    return {"DF_avg": float(df.mean()), "DF_min": float(df.min()), "DF_max": float(df.max()),
+            "DF_median": float(np.median(df))}
 
 
 def surface_stats(scene, sol: Solution) -> list:
@@ -297,11 +324,15 @@ def write_grid_csv(path: Path, g: GridResult) -> None:
     lines = ["x,y,z,illuminance,direct,indirect,caustic"]
     lines += [f"{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},{e:.6g},{a:.6g},{b:.6g},{k:.6g}"
               for p, e, a, b, k in zip(g.points, d + c + i, d, i, c)]
+    df = g.daylight_factor
+    if df is not None:  # a [sky]: the daylight factor (percent) appended
+        lines = [lines[0] + ",daylight_factor"] + [f"{row},{v:.6g}" for row, v in zip(lines[1:], df)]
     atomic_write(path, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
 
 
-def write_heatmap(path: Path, g: GridResult) -> None:
-    """A heat map of the grid's illuminance with a colour bar in lux and the statistics."""
+def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -> None:
+    """A heat map of the grid's illuminance with a colour bar in lux and the statistics (with
+    ``daylight_factor``: of its daylight factor, percent)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -309,20 +340,25 @@ def write_heatmap(path: Path, g: GridResult) -> None:
 
     nu, nv = g.shape
     img = np.full(nu * nv, np.nan)
-    img[g.index] = g.illuminance
+    img[g.index] = g.daylight_factor if daylight_factor else g.illuminance
     img = img.reshape(nu, nv).T
     origin, u, v = g.axes
     lu, lv = np.linalg.norm(u), np.linalg.norm(v)
     st = g.stats()
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
     im = ax.imshow(img, origin="lower", extent=(0, lu, 0, lv), cmap="inferno", interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="Illuminance (lx)", shrink=0.85)
+    fig.colorbar(im, ax=ax, label="Daylight factor (%)" if daylight_factor else "Illuminance (lx)", shrink=0.85)
     ax.set_xlabel("u (m)")
     ax.set_ylabel("v (m)")
     ax.set_title(g.name)
-    fig.text(0.5, 0.01, f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
-             f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
-             f"{st['points']} points", ha="center", fontsize=8)
+    text = (f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
+            f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
+            f"{st['points']} points")
+    if daylight_factor:
+        ds = daylight_stats(g.daylight_factor)
+        text = (f"DF_avg {ds['DF_avg']:.2f} %   DF_min {ds['DF_min']:.2f} %   DF_median "
+                f"{ds['DF_median']:.2f} %   DF_max {ds['DF_max']:.2f} %   {st['points']} points")
+    fig.text(0.5, 0.01, text, ha="center", fontsize=8)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
@@ -343,7 +379,14 @@ def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | No
         st["indirect_avg"] = float((g.indirect @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["caustic_avg"] = float((g.caustic @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["dropped_points"] = g.dropped
+        if g.daylight_factor is not None:
+            st.update(daylight_stats(g.daylight_factor))
+            write_heatmap(out / "grids" / f"{g.name}_daylight_factor.png", g, daylight_factor=True)
         report["grids"][g.name] = st
+    if scene.sky is not None:
+        from radiosity.daylight.sky_light import scene_daylight
+
+        report["E_h_unobstructed"] = scene_daylight(scene).unobstructed
     report.update(extra or {})
     atomic_write(out / "report.json", lambda tmp: Path(tmp).write_text(json.dumps(report, indent=2)))
     return report

@@ -237,12 +237,15 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
     chosen = select_views(scene, view)
     cameras = [(v, camera_from_view(scene, v, i)) for i, v in chosen]
     arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
+    from radiosity.daylight.sky_light import scene_environment
+
+    environment = scene_environment(scene)  # the sky through the windows (None: black)
     paths: list[Path] = []
     for v, cam in cameras:
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
                                   max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth))
-        result = render(arrays, cam, settings)
+        result = render(arrays, cam, settings, environment=environment)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
             st = result.stats

@@ -155,15 +155,23 @@ def load_scene(path) -> Scene:
     grids = _read_grids(top, scale)
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
+    from radiosity.daylight.site import read_site
+    from radiosity.daylight.sky import read_sky
+    from radiosity.daylight.sun import read_sun
+
+    site = read_site(Table(path, "site", top.raw("site")), up / np.linalg.norm(up)) if top.has("site") else None
+    sky = read_sky(Table(path, "sky", top.raw("sky")), site, up / np.linalg.norm(up)) if top.has("sky") else None
+    sun = read_sun(Table(path, "sun", top.raw("sun")), site) if top.has("sun") else None
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
-    if not emitting and not luminaires:
-        raise InputError(path, "surfaces", "nothing emits light: no luminaires and no surface with an emitting material")
+    if not emitting and not luminaires and sky is None and sun is None:
+        raise InputError(path, "surfaces", "nothing emits light: no luminaires, no surface with an "
+                         "emitting material, no [sky] or [sun]")
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit, referenced_files=files)
+                 length_unit=unit, referenced_files=files, site=site, sky=sky, sun=sun)
 
 
 def _read_materials(top: Table) -> list:

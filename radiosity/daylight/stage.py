@@ -1,0 +1,62 @@
+"""The pipeline's daylight stage: the sky's and the sun's first shot on every element.
+
+`first_shot` is what `radiosity.pipeline.solve_scene` calls where the scene has a ``[sky]`` or a
+``[sun]``: it returns the irradiance through open gaps ("direct") and through panes ("caustic")
+and the summary's record of what ran and what was skipped (and why).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radiosity.daylight.sky_light import ELEMENT_SKY_RAYS, element_daylight, scene_daylight
+
+
+def first_shot(scene, mesh, spec, hidden, *, seed: int = 0):
+    """(open (ne,) lux, panes (ne,) lux, info dict) or None where the scene has no daylight.
+
+    info : {"ran": [...], "skipped": {stage: reason}, "E_h_unobstructed": lux, "sky": {...},
+    "sun": {...}, "entering_lm": luminous flux landing on the elements}
+    """
+    daylight = scene_daylight(scene)
+    if daylight is None:
+        return None
+    open_, panes = element_daylight(mesh, daylight, spec, hidden, seed=seed)
+    ran, skipped = [], {}
+    if scene.sky is not None:
+        ran.append("sky_light")
+    else:
+        skipped["sky_light"] = "no [sky] in the scene"
+    sun = daylight.sun
+    if sun is None:
+        skipped["sun_light"] = "no [sun] in the scene"
+    elif float(sun.direction @ daylight.up) <= 0:
+        skipped["sun_light"] = "the sun is below the horizon at the [site] time"
+    else:
+        ran.append("sun_light")
+    sky = daylight.sky
+    info = {
+        "ran": ran, "skipped": skipped,
+        "E_h_unobstructed": daylight.unobstructed,
+        "sky": {"model": sky.model, "type": sky.cie_type,
+                "horizontal_illuminance": sky.horizontal_illuminance,
+                "zenith_luminance": sky.zenith_luminance if sky.horizontal_illuminance > 0 else 0.0,
+                "ground_luminance": sky.ground_luminance,
+                "rays_per_element": 4 * (int(np.sqrt(ELEMENT_SKY_RAYS)) ** 2)},
+        "sun": None if sun is None else {"direction": sun.direction.tolist(),
+                                         "direct_normal_illuminance": sun.direct_normal_illuminance,
+                                         "altitude_deg": float(np.degrees(np.arcsin(np.clip(
+                                             sun.direction @ daylight.up, -1, 1))))},
+        "entering_lm": float((mesh.elem_area * (open_ + panes)).sum()),
+    }
+    return open_, panes, info
+
+
+def refined(mesh, scene, spec, hidden):
+    """The daylight first shot of a refinement round's new elements, (ne, 3) lux: open + panes
+    (the solve needs the total; `first_shot` on the final mesh splits it)."""
+    daylight = scene_daylight(scene)
+    if daylight is None:
+        return np.zeros((mesh.n_elements, 3))
+    o, p = element_daylight(mesh, daylight, spec, hidden, seed=1)
+    return np.repeat((o + p)[:, None], 3, axis=1)
