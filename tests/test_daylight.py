@@ -151,7 +151,7 @@ def _room(tmp_path, opening, sky, *, extra="", glazing=None, rho=0.0, grid=None)
     if glazing is not None:
         lines += ["[[surfaces]]", 'name = "pane"', 'material = "glass"', f"polygon = {pane}"]
     lines += [grid or "[[grids]]\nname = \"work\"\nheight = 0.8\nspacing = 1.0",
-              "[solve]", 'preset = "draft"', sky, extra]
+              "[solve]", 'preset = "draft"', 'backend = "raycast"', sky, extra]
     path = tmp_path / "scene.toml"
     path.write_text("\n".join(lines) + "\n")
     return load_scene(path)
@@ -162,7 +162,7 @@ def _solve(scene):
 
 
 def _df(scene, sol, rays=RAYS):
-    g = evaluate_grids(scene, sol, n_rays=rays)[0]
+    g = evaluate_grids(scene, sol, n_rays=64, sky_rays=rays)[0]  # few gather rays: rho = 0
     return g, g.daylight_factor
 
 
@@ -293,6 +293,59 @@ def test_cie_general_skies_against_a_numerical_integral(tmp_path, opening):
         np.testing.assert_allclose(df, ref, rtol=0.035, atol=0.01, err_msg=f"type {kind}")  # 4 sigma
 
 
+def _blocked(x, u, rect):
+    """(m,) bool: rays x + t u (t > 0) meet the parallelogram rect (origin, e1, e2 as its first,
+    second and fourth vertices)."""
+    rect = np.asarray(rect, float)
+    o, e1, e2 = rect[0], rect[1] - rect[0], rect[3] - rect[0]
+    n = np.cross(e1, e2)
+    den = u @ n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((o - x) @ n) / den
+    q = x + t[:, None] * u - o
+    a = (q @ e1) / (e1 @ e1)
+    b = (q @ e2) / (e2 @ e2)
+    return (np.abs(den) > 1e-12) & (t > 0) & (a >= 0) & (a <= 1) & (b >= 0) & (b <= 1)
+
+
+def test_facade_with_overhang_and_opposite_obstruction(tmp_path):
+    """CIE 171 5.13-5.14 style: a black overhang (1 m deep, 0.5 m over the window head, wider
+    than the window) and a black opposite building 6 m away, 4 m high; the sky component under
+    the overcast sky is the integral over the opening of the directions neither blocks (a
+    midpoint rule on 300 x 150 cells of the opening: the blocked edges are resolved to about
+    0.3 %)."""
+    overhang = [[0.0, 0.0, 2.5], [4.0, 0.0, 2.5], [4.0, -1.0, 2.5], [0.0, -1.0, 2.5]]
+    opposite = [[-30.0, -6.0, 0.0], [34.0, -6.0, 0.0], [34.0, -6.0, 4.0], [-30.0, -6.0, 4.0]]
+    extra = "\n".join(["[[surfaces]]", 'name = "overhang"', 'material = "black"', f"polygon = {overhang}",
+                       "[[surfaces]]", 'name = "opposite"', 'material = "black"', f"polygon = {opposite}"])
+    scene = _room(tmp_path, "facade", '[sky]\nmodel = "overcast"', extra=extra)
+    sol = _solve(scene)
+    g, df = _df(scene, sol)
+    o = np.array(FACADE_OPENING[0], float)
+    e1 = np.array(FACADE_OPENING[1], float) - o
+    e2 = np.array(FACADE_OPENING[3], float) - o
+    na, nb = 300, 150
+    a = (np.arange(na) + 0.5) / na
+    b = (np.arange(nb) + 0.5) / nb
+    cells = (o + a[:, None, None] * e1 + b[None, :, None] * e2).reshape(-1, 3)
+    d_area = np.linalg.norm(e1) * np.linalg.norm(e2) / (na * nb)
+    ref, free_share = [], []
+    for x in g.points:
+        v = cells - x
+        r = np.linalg.norm(v, axis=1)
+        u = v / r[:, None]
+        free = ~(_blocked(x, u, overhang) | _blocked(x, u, opposite))
+        kernel = u[:, 2] * np.abs(u[:, 1]) / r ** 2 * d_area  # cos at the point, at the opening
+        ref.append(100 * ((1 + 2 * u[:, 2]) / 3 * kernel * free).sum() / (7 * math.pi / 9))
+        free_share.append((kernel * free).sum() / kernel.sum())
+    ref = np.array(ref)
+    assert min(free_share) < 0.8  # the obstructions matter at these points
+    # where only a sliver of sky shows past the obstructions (DF ~ 0.02 %) the stratified
+    # estimate's noise is larger relative to it: an absolute 0.03 % (3 lux at 10 klx) on top
+    np.testing.assert_allclose(df, ref, rtol=REL_TOL, atol=0.03)
+    assert abs(df.sum() / ref.sum() - 1) < REL_TOL / 3
+
+
 def test_glazed_roof_opening_fresnel_transmittance(tmp_path):
     """CIE 171 5.11 style: a pane (tau = 0.9, n = 1.5) in the roof opening; the sky component
     through it is the integral of L T_slab(theta) over the opening, and it is caustic light
@@ -363,7 +416,8 @@ def test_sky_lights_a_grey_room_indirectly(tmp_path):
     what enters)."""
     scene = _room(tmp_path, "roof", '[sky]\nmodel = "overcast"', rho=0.5)
     sol = _solve(scene)
-    g, df = _df(scene, sol, rays=1024)
+    g = evaluate_grids(scene, sol, n_rays=256, sky_rays=4096)[0]
+    df = g.daylight_factor
     moments = np.array([axial_moments(ROOF_OPENING, p, UP) for p in g.points])
     sc = 100 * (moments[:, 1] + 2 * moments[:, 2]) / (7 * math.pi / 3)
     assert np.all(df > sc * 1.05)

@@ -1,11 +1,16 @@
 """Sensor grids, illuminance statistics and reports: what `radiosity analyze` writes.
 
-Illuminance at a sensor point = direct + indirect:
+Illuminance at a sensor point = direct + caustic + indirect:
 - direct: luminaires by shadow rays (exact point-source law I cos / d^2, the
   `raytrace.emitters.PointEmitter` the solve and the renderer evaluate), emitting surfaces by
   stratified shadow rays to points on their `raytrace.emitters.AreaEmitter` (soft shadows);
 - indirect: gathered from the solution with stratified cosine-weighted rays from the point,
-  each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E).
+  each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E);
+- daylight (a [sky] or [sun]): stratified cosine-weighted rays that leave the scene read the sky
+  and the ground, the sun by a shadow ray (`radiosity.daylight.sky_light`): through open gaps it
+  is direct, through panes caustic; with a [sky] the CSV gains ``daylight_factor`` (percent of
+  the unobstructed horizontal illuminance) and report.json DF_avg/min/max/median per grid and
+  E_h_unobstructed.
 
 Work planes lie ``height`` above the floor (the lowest upward-facing surface) over its outline,
 ``margin`` in from its edges; points inside furniture or off the floor are left out. Points of
@@ -228,8 +233,11 @@ def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int
 
 
 def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None = None,
-                   settings=None) -> list:
+                   settings=None, sky_rays: int | None = None) -> list:
     """Illuminance on every ``[[grids]]`` entry of ``scene`` from the solution ``sol``.
+
+    sky_rays : stratified sky rays per point where the scene has a [sky] or [sun] (None:
+        ``n_rays``, at least `radiosity.daylight.sky_light.GRID_SKY_RAYS`)
 
     settings : radiosity.scene.settings.Settings whose ``specular_depth`` and
         ``specular_threshold`` bound the ray trees through mirrors and panes (None: the settings
@@ -271,7 +279,7 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
             direct += h[:, None] * src.color
         caustic = None
         if daylight is not None:
-            d_open, d_panes = daylight.irradiance(pts, normals, openings, max(n_rays, GRID_SKY_RAYS))
+            d_open, d_panes = daylight.irradiance(pts, normals, openings, sky_rays or max(n_rays, GRID_SKY_RAYS))
             direct += d_open[:, None]
             caustic = np.repeat(d_panes[:, None], 3, axis=1)
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
