@@ -389,6 +389,24 @@ def test_sun_through_the_roof_opening(tmp_path):
     np.testing.assert_allclose(df, 100 * expected / 60000, rtol=REL_TOL)
 
 
+def test_ground_and_sun_on_an_unobstructed_vertical_plane(tmp_path):
+    """Points outside the room facing away from it (-y): the uniform sky gives E_h / 2, the
+    ground below the horizon rho_g (E_h + E_dn sin(alt)) / 2 (a Lambertian plane lit by sky
+    and sun), the sun E_dn (n . s)."""
+    s = np.array([0.0, -0.6, 0.8])
+    extra = ("[site]\nsun_direction = [0, -0.6, 0.8]\nground_reflectance = 0.3\n"
+             "[sun]\ndirect_normal_illuminance = 40000")
+    grid = "[[grids]]\nname = \"work\"\norigin = [1, -0.5, 0.5]\nu = [2, 0, 0]\nv = [0, 0, 1]\nspacing = 1.0"
+    scene = _room(tmp_path, "roof", '[sky]\nmodel = "uniform"\nhorizontal_illuminance = 10000',
+                  extra=extra, grid=grid)
+    g, df = _df(scene, _solve(scene))
+    e_sun_h = 40000 * s[2]
+    expected = 10000 / 2 + 0.3 * (10000 + e_sun_h) / 2 + 40000 * 0.6
+    assert len(g.points) == 2
+    np.testing.assert_allclose(g.illuminance, expected, rtol=2e-3)
+    np.testing.assert_allclose(df, 100 * expected / (10000 + e_sun_h), rtol=2e-3)
+
+
 def test_analyze_writes_daylight_factor_column_and_report(tmp_path):
     """The CSV gains daylight_factor, report.json DF_avg/min/max/median and E_h_unobstructed,
     and a DF heat map."""

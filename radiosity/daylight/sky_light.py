@@ -156,7 +156,7 @@ def scene_daylight(scene) -> Daylight | None:
     sky = scene.sky
     if sky is None:  # a sun without a sky: a black sky, the ground lit by the sun
         sky = Sky(model="uniform", horizontal_illuminance=0.0, up=up)
-    sky = sky.with_ground(site.ground_reflectance, sun_h) if sky.horizontal_illuminance > 0 or sun_h > 0 else sky
+    sky = sky.with_ground(site.ground_reflectance, sun_h)
     return Daylight(sky=sky, sun=scene.sun, up=up,
                     unobstructed=float(sky.horizontal_illuminance + sun_h))
 
