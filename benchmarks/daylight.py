@@ -14,7 +14,7 @@ same points. The Radiance model: benchmarks/_radiance_scene.py's polygons and ``
 panes as Radiance ``glass`` of the same normal transmittance (Radiance's glass has n = 1.52,
 the scene's ior; its transmissivity tn from the slab transmittance T_n by Radiance's own
 formula), gensky -c -B E_h/179 with its ground (reflectance 0.2) as glow sources.
-rtrace: -ab 6 -ad 2048 -as 1024 -aa 0.05 -ar 256 -lw 1e-5 (ambient file deleted first).
+rtrace: -ab 5 -ad 1024 -as 512 -aa 0.1 -ar 128 -lw 1e-4 (ambient file deleted first).
 
     python benchmarks/daylight.py          # about 3 minutes; --no-radiance: part A only
 """
@@ -35,7 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]  # this checkout, and the tests' closed forms
 OFFICE = ROOT / "sample_rooms" / "daylit_office" / "scene.toml"
-RTRACE = "-ab 6 -ad 2048 -as 1024 -aa 0.05 -ar 256 -lw 1e-5 -n 2"
+RTRACE = "-ab 5 -ad 1024 -as 512 -aa 0.1 -ar 128 -lw 1e-4 -n 2"
 
 
 def _peak_mb() -> float:
@@ -128,8 +128,10 @@ def part_b():
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-radiance", action="store_true", help="part A only")
+    ap.add_argument("--radiance-only", action="store_true", help="part B only")
     args = ap.parse_args()
-    part_a()
+    if not args.radiance_only:
+        part_a()
     if not args.no_radiance:
         part_b()
 

@@ -488,3 +488,21 @@ def test_bad_daylight_input_is_one_line(tmp_path, table, key, message):
         _room(tmp_path, "roof", table)
     text = str(err.value)
     assert "scene.toml" in text and key in text and message in text and "\n" not in text
+
+
+def test_daylit_office_sample_room_loads():
+    """sample_rooms/daylit_office: both scene files load (glazing, site, skies, sun) and mesh
+    within the balanced preset's budget."""
+    from pathlib import Path
+
+    from radiosity.mesh.build import build_mesh
+
+    folder = Path(__file__).resolve().parent.parent / "sample_rooms" / "daylit_office"
+    for name, kind in (("scene.toml", 1), ("sunny.toml", 12)):
+        scene = load_scene(folder / name)
+        assert scene.sky.model == "cie" and scene.sky.cie_type == kind
+        assert scene.site.latitude == pytest.approx(52.52)
+        st = scene_settings(scene)
+        mesh = build_mesh(scene, st.max_patch_area, st.max_element_area)
+        assert 200 < mesh.n_patches < 2000
+    assert scene.sun is not None and scene.sun.direction[2] > 0.5  # 21 March noon, 52.5 N

@@ -41,6 +41,11 @@ What the arrays hold (see `raytrace.integrator`)
   share scales the indirect part consistently.
 * Motion: a surface's ``motion`` (metres per unit shutter time) displaces its elements by
   ``motion * time`` over the view's shutter; the solution is the one at time 0.
+* Daylight (a ``[sky]`` or ``[sun]``): a path that leaves the scene sees the sky above the
+  horizon and the ground below it (`radiosity.daylight.sky_light.scene_environment` tabulates
+  the sky into a `raytrace.environment.Environment`), so the sky shows through windows; the
+  sky's and sun's light on surfaces is in the solution (its first shot), the sun's disc is not
+  drawn.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
