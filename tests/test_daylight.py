@@ -346,26 +346,28 @@ def test_facade_with_overhang_and_opposite_obstruction(tmp_path):
     assert abs(df.sum() / ref.sum() - 1) < REL_TOL / 3
 
 
-def test_glazed_roof_opening_fresnel_transmittance(tmp_path):
-    """CIE 171 5.11 style: a pane (tau = 0.9, n = 1.5) in the roof opening; the sky component
+@pytest.mark.parametrize("opening", ["roof", "facade"])
+def test_glazed_opening_fresnel_transmittance(tmp_path, opening):
+    """CIE 171 5.11-5.12 style: a pane (tau = 0.9, n = 1.5) in the opening; the sky component
     through it is the integral of L T_slab(theta) over the opening, and it is caustic light
     (from the sky by way of a specular surface), not direct."""
     from raytrace.optics.fresnel import slab
 
-    scene = _room(tmp_path, "roof", '[sky]\nmodel = "overcast"', glazing=(0.9, 1.5))
+    scene = _room(tmp_path, opening, '[sky]\nmodel = "overcast"', glazing=(0.9, 1.5))
     sol = _solve(scene)
     g, df = _df(scene, sol)
-    n_o = np.array([0.0, 0.0, 1.0])
+    n_o = np.array([0.0, 0.0, 1.0]) if opening == "roof" else np.array([0.0, -1.0, 0.0])
 
     def weight(u):
         return (1 + 2 * u[:, 2]) / 3 * slab(np.abs(u @ n_o), 1.5, 0.9)[1]
 
-    ref = np.array([100 * opening_integral(ROOF_OPENING, p, UP, weight) / (7 * math.pi / 9)
+    ref = np.array([100 * opening_integral(OPENINGS[opening], p, UP, weight) / (7 * math.pi / 9)
                     for p in g.points])
     np.testing.assert_allclose(df, ref, rtol=REL_TOL, atol=0.005)
+    assert abs(np.mean(df / ref - 1)) < REL_TOL / 3
     assert np.abs(g.direct).max() == 0.0 and g.caustic.min() > 0
-    # the unglazed sky component is larger by about 1 / T(0) = 1 / 0.83
-    moments = np.array([axial_moments(ROOF_OPENING, p, UP) for p in g.points])
+    # the unglazed sky component is larger by more than 1 / T(0) = 1 / 0.83
+    moments = np.array([axial_moments(OPENINGS[opening], p, UP) for p in g.points])
     open_df = 100 * (moments[:, 1] + 2 * moments[:, 2]) / (7 * math.pi / 3)
     assert np.all(df < 0.9 * open_df)
     floor = np.nonzero(sol.surface_id == 0)[0]
