@@ -16,7 +16,7 @@ the scene's ior; its transmissivity tn from the slab transmittance T_n by Radian
 formula), gensky -c -B E_h/179 with its ground (reflectance 0.2) as glow sources.
 rtrace: -ab 5 -ad 1024 -as 512 -aa 0.1 -ar 128 -lw 1e-4 (ambient file deleted first).
 
-    python benchmarks/daylight.py          # about 3 minutes; --no-radiance: part A only
+    python benchmarks/daylight.py   # about 8 minutes (rtrace most of it); --no-radiance: A only
 """
 
 from __future__ import annotations
