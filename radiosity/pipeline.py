@@ -118,6 +118,15 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             emit_direct, emitter_info["cached"] = _emitter_direct_cached(
                 mesh, emitters, ff.hidden, use_cache, cache_folder)
         say(f"emitter light: {len(emitters)} emitting polygons by shadow rays")
+    daylight_info = None
+    if scene.sky is not None or scene.sun is not None:
+        from radiosity.daylight.stage import first_shot
+
+        with timer.stage("daylight"):  # sky and sun (white): open gaps -> direct, panes -> caustic
+            dl_open, dl_caustic, daylight_info = first_shot(scene, mesh, spec, ff.hidden)
+            caustic = caustic + dl_caustic[:, None]
+            direct = direct + (dl_open + dl_caustic)[:, None]
+        say(f"daylight: {', '.join(daylight_info['ran']) or 'nothing above the horizon'}")
     with timer.stage("solve"):
         result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
     refinement = None
@@ -134,6 +143,10 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
             caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
+            if daylight_info is not None:  # the daylight's pane part on the refined mesh
+                from radiosity.daylight.stage import first_shot
+
+                caustic = caustic + first_shot(scene, mesh, spec, ff.hidden)[1][:, None]
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -181,11 +194,16 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    + (["wallace_passes"] if "mirror_passes" in ff.stats else [])
                    + (["direct_light"] if sources else [])
                    + (["caustic_beams"] if trace is not None else [])
-                   + (["emitter_light"] if emitters else []) + ["solve"]
+                   + (["emitter_light"] if emitters else [])
+                   + (daylight_info["ran"] if daylight_info else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
-                   "skipped": _skipped(scene, emitter_info, beam_info)},
+                   "skipped": {**_skipped(scene, emitter_info, beam_info),
+                               **(daylight_info["skipped"] if daylight_info else
+                                  {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"})}},
         "timings": timer.stages,
     }
+    if daylight_info is not None:
+        summary["daylight"] = {k: v for k, v in daylight_info.items() if k not in ("ran", "skipped")}
     sol = Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
                    irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                    normal=mesh.elem_normal, centroid=mesh.elem_centroid,
@@ -386,6 +404,10 @@ class _RefinementPasses:
     def direct(self, sub, hidden):
         """Straight and caustic light on the new elements (the solve's first shot)."""
         out = np.zeros((sub.n_elements, 3))
+        if self.scene.sky is not None or self.scene.sun is not None:
+            from radiosity.daylight.stage import refined
+
+            out += refined(sub, self.scene, self.spec, hidden)
         if self.sources:
             per, _ = _direct_per_source(sub, self.sources, hidden, False, None, self.spec)
             for src, h in zip(self.sources, per):

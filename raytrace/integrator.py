@@ -86,7 +86,8 @@ the first hit of a camera path on a purely diffuse material (after any specular 
   surface: gather). In ``photons`` mode every other read of the solution (a camera path's hit
   on a material with a specular part, a gathered path's landing) reads the global map instead.
 
-A path ends on a miss (black background), a back face of an opaque surface, a purely diffuse
+A path ends on a miss (black background, or the ``environment``'s sky and ground:
+`raytrace.environment`), a back face of an opaque surface, a purely diffuse
 surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
 (Cook's weight threshold; the light lost is below that weight times the radiance it would have
 found).
@@ -204,8 +205,9 @@ class RenderResult:
 
 
 def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None,
-           photon_maps=None) -> RenderResult:
-    """Render ``scene`` through ``camera``.
+           photon_maps=None, *, environment=None) -> RenderResult:
+    """Render ``scene`` through ``camera``; a path that leaves the scene sees ``environment``
+    (a `raytrace.environment.Environment`: sky and ground) where given, else black.
 
     photon_maps : `raytrace.photons.PhotonMaps` for indirect="gather" | "photons" (None: built
     here from ``settings.photons``; pass them to share one set between views).
@@ -285,6 +287,11 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
             if depth:
                 counts["specular"] += len(ray)
             tri, t, back = tracer.intersect(o, d, tm if moving else None)
+            if environment is not None:  # escaped paths see the sky and the ground
+                miss = np.flatnonzero(tri < 0)
+                if miss.size:
+                    splat(img, ray[miss], n, np.ascontiguousarray(weight[miss]),
+                          np.ones((miss.size, 3)), environment.radiance(d[miss]))
             k = len(ray)
             p = np.empty((k, 3))
             nrm = np.empty((k, 3))

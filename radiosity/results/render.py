@@ -52,6 +52,11 @@ What the arrays hold (see `raytrace.integrator`)
   is the only carrier of light that reached that point from a source by way of specular surfaces
   only. Where the gather rays land the solution (or the global map) is read whole: it carries
   the caustics that were reflected diffusely once more. So every light path is counted once.
+* Daylight (a ``[sky]`` or ``[sun]``): a path that leaves the scene sees the sky above the
+  horizon and the ground below it (`radiosity.daylight.sky_light.scene_environment` tabulates
+  the sky into a `raytrace.environment.Environment`), so the sky shows through windows; the
+  sky's and sun's light on surfaces is in the solution (its first shot), the sun's disc is not
+  drawn.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
@@ -269,13 +274,16 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
             parts = [f"{name} {st[name]['stored']} photons stored of {st[name]['emitted']}"
                      for name in ("global", "caustic") if name in st]
             log(f"photon maps: {', '.join(parts) or 'none needed'} in {st['seconds']:.1f} s")
+    from radiosity.daylight.sky_light import scene_environment
+
+    environment = scene_environment(scene)  # the sky through the windows (None: black)
     paths: list[Path] = []
     for v, cam in cameras:
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
                                   max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth),
                                   indirect=indirect, photons=psettings)
-        result = render(arrays, cam, settings, photon_maps=maps)
+        result = render(arrays, cam, settings, photon_maps=maps, environment=environment)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
             st = result.stats
