@@ -205,6 +205,26 @@ def test_sky_normalisation_against_an_independent_integral():
     assert ov.luminance(np.array([[1.0, 0, 1e-9]]))[0] == pytest.approx(ov.zenith_luminance / 3, rel=1e-6)
 
 
+def test_perez_sky_table_takes_the_all_weather_distribution(tmp_path):
+    """[sky] model = "perez" with [sun]: the sky's horizontal integral is the diffuse horizontal
+    illuminance given, and its distribution is radiosity.daylight.perez's for the sun's direct
+    normal illuminance (ratios between directions, within 1e-9)."""
+    from radiosity.daylight.perez import PerezSky
+    from radiosity.scene.load import load_scene
+
+    scene = _room(tmp_path, "roof", '[site]\nsun_direction = [0.3, -0.5, 0.8]\n[sky]\nmodel = "perez"\n'
+                  'horizontal_illuminance = 18000\n[sun]\ndirect_normal_illuminance = 60000\n')
+    sky = scene.sky
+    assert hemisphere_integral(sky.luminance) == pytest.approx(18000.0, rel=1e-3)
+    ref = PerezSky(60000.0, 18000.0, scene.sun.direction, UP)
+    dirs = np.array([[0, 0, 1.0], [0.6, 0, 0.8], [0, -0.6, 0.8], [0.3, -0.5, 0.8]])
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    np.testing.assert_allclose(sky.luminance(dirs) / sky.luminance(dirs[:1]),
+                               ref.luminance(dirs) / ref.luminance(dirs[:1]), rtol=1e-9)
+    assert ref.epsilon > 2  # an intermediate-to-clear sky: the circumsolar region is brighter
+    assert sky.luminance(dirs[3:])[0] > 2 * sky.luminance(dirs[:1])[0]
+
+
 def test_site_frame_and_sun_position():
     """north turns the compass clockwise seen from above; pvlib's sun at noon on the June
     solstice at 52 N stands due south at altitude 90 - 52 + 23.44 deg (within 1 deg: the
@@ -474,7 +494,8 @@ def test_render_sees_the_sky_through_the_opening(tmp_path):
     ('[sky]\nmodel = "cie"', "sky.type", "required"),
     ('[sky]\nmodel = "cie"\ntype = 16', "sky.type", "above the maximum"),
     ('[sky]\nmodel = "cie"\ntype = 12', "sky.type", "sun's position"),
-    ('[sky]\nmodel = "perez"', "sky.model", "not one of"),
+    ('[sky]\nmodel = "perez"', "sky.model", "sun above the horizon"),
+    ('[sky]\nmodel = "sunny"', "sky.model", "not one of"),
     ('[sky]\nmodel = "overcast"\ntype = 3', "sky.type", "only model"),
     ('[sky]\nmodel = "uniform"\nhorizontal_illuminance = -1', "sky.horizontal_illuminance", "below"),
     ('[sky]\nmodel = "uniform"\nbrightness = 3', "sky.brightness", "unknown key"),

@@ -52,7 +52,7 @@ CIE_PARAMETERS = {
     14: (-1.0, -0.15, 16.0, -3.0, 0.30),
     15: (-1.0, -0.15, 24.0, -2.8, 0.15),
 }
-MODELS = ("cie", "overcast", "uniform")
+MODELS = ("cie", "overcast", "uniform", "perez")
 #: default horizontal illuminance of a sky without ``horizontal_illuminance`` (lux)
 DEFAULT_HORIZONTAL_ILLUMINANCE = 10000.0
 #: Gauss-Legendre nodes in cos Z and uniform nodes in azimuth of the CIE sky's normalisation
@@ -80,7 +80,8 @@ def cie_relative(params, cos_z, cos_chi, cos_zs) -> np.ndarray:
 class Sky:
     """A sky over the scene (and the ground under it).
 
-    model : "cie" | "overcast" | "uniform"; cie_type : 1..15 (model "cie")
+    model : "cie" | "overcast" | "uniform" | "perez"; cie_type : 1..15 (model "cie")
+    perez : the `radiosity.daylight.perez.PerezSky` whose distribution a "perez" sky takes
     horizontal_illuminance : lux, the unobstructed diffuse horizontal illuminance
     up : (3,) unit vector, the scene's up; sun : (3,) unit vector toward the sun or None
     ground_luminance : cd/m2 of the ground below the horizon (`with_ground`)
@@ -92,11 +93,14 @@ class Sky:
     cie_type: int | None = None
     sun: np.ndarray | None = None
     ground_luminance: float = 0.0
+    perez: object = None
 
     def relative(self, dirs) -> np.ndarray:
         """(n,) L / L_z for unit directions (n, 3), scene frame; 0 below the horizon."""
         dirs = np.atleast_2d(np.asarray(dirs, dtype=np.float64))
         cz = dirs @ self.up
+        if self.model == "perez":
+            return self.perez.luminance(dirs) / float(self.perez.luminance(self.up[None])[0])
         if self.model == "uniform":
             return np.where(cz > 0, 1.0, 0.0)
         if self.model == "overcast":
@@ -161,10 +165,13 @@ def needs_sun(model: str, cie_type: int | None) -> bool:
     return c != 0 or e != 0
 
 
-def read_sky(table, site, up=(0.0, 0.0, 1.0)) -> Sky:
+def read_sky(table, site, up=(0.0, 0.0, 1.0), direct_normal_illuminance: float = 0.0) -> Sky:
     """A ``[sky]`` table (`radiosity.scene.load.Table`) into a `Sky` over ``site``
     (`radiosity.daylight.site.Site`, or None: no sun position, the scene's ``up``); one-line
-    InputErrors naming the file and the key."""
+    InputErrors naming the file and the key. ``model = "perez"`` is Perez's all-weather sky
+    (radiosity.daylight.perez) from ``direct_normal_illuminance`` (lux, the ``[sun]``'s; 0
+    without one: an overcast Perez sky) and ``horizontal_illuminance`` as the diffuse
+    horizontal illuminance, at the sun's position."""
     from radiosity.daylight.site import Site
 
     site = site if site is not None else Site(up=np.asarray(up, dtype=np.float64))
@@ -181,6 +188,16 @@ def read_sky(table, site, up=(0.0, 0.0, 1.0)) -> Sky:
         raise table.error("horizontal_illuminance", "must be positive")
     table.finish()
     sun = site.sun()
+    if model == "perez":
+        if sun is None or sun @ site.up <= 0:
+            raise table.error("model", "the Perez sky needs the sun above the horizon: give [site] "
+                              "time or sun_direction")
+        from radiosity.daylight.perez import PerezSky
+
+        day = site.time.timetuple().tm_yday if site.time is not None else 172
+        perez = PerezSky(direct_normal_illuminance, e_h, sun, site.up, day_of_year=day)
+        return Sky(model=model, horizontal_illuminance=e_h, up=np.asarray(site.up, dtype=np.float64),
+                   sun=sun, perez=perez)
     if needs_sun(model, kind):
         if sun is None:
             raise table.error("type", f"CIE sky type {kind} depends on the sun's position: give "

@@ -169,8 +169,9 @@ def load_scene(path, *, require_light: bool = True) -> Scene:
     from radiosity.daylight.sun import read_sun
 
     site = read_site(Table(path, "site", top.raw("site")), up / np.linalg.norm(up)) if top.has("site") else None
-    sky = read_sky(Table(path, "sky", top.raw("sky")), site, up / np.linalg.norm(up)) if top.has("sky") else None
     sun = read_sun(Table(path, "sun", top.raw("sun")), site) if top.has("sun") else None
+    sky = read_sky(Table(path, "sky", top.raw("sky")), site, up / np.linalg.norm(up),
+                   sun.direct_normal_illuminance if sun is not None else 0.0) if top.has("sky") else None
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
