@@ -49,19 +49,12 @@ RAY_BATCH = 1 << 20
 
 
 def local_to_scene(up, north: float = 0.0) -> np.ndarray:
-    """(3, 3) R with columns east, north, up in scene coordinates: scene = R @ local.
+    """(3, 3) R with columns east, north, up in scene coordinates: scene = R @ local; the
+    frame of `radiosity.daylight.site.Site.basis` (north: degrees from the scene's +y axis,
+    clockwise seen from above; a y-up scene takes -z, glTF's forward, for +y)."""
+    from radiosity.daylight.site import Site
 
-    north : degrees from the scene's +y axis (its part across ``up``) to north, clockwise seen
-    from above; a scene whose up is +y (or -y) takes -z as that axis (glTF's forward)."""
-    u = np.asarray(up, dtype=np.float64)
-    u = u / np.linalg.norm(u)
-    ref = np.array([0.0, 1.0, 0.0]) if abs(u[1]) < 0.99 else np.array([0.0, 0.0, -1.0])
-    y = ref - (ref @ u) * u
-    y /= np.linalg.norm(y)
-    t = math.radians(north)
-    n = y * math.cos(t) - np.cross(u, y) * math.sin(t)
-    e = np.cross(n, u)
-    return np.stack([e, n, u], axis=1)
+    return Site(up=np.asarray(up, dtype=np.float64), north=float(north)).basis().T
 
 
 @dataclass

@@ -53,8 +53,8 @@ class Site:
         up = np.asarray(self.up, dtype=np.float64)
         up = up / np.linalg.norm(up)
         ref = np.array([0.0, 1.0, 0.0])
-        if abs(ref @ up) > 0.99:
-            ref = np.array([1.0, 0.0, 0.0])
+        if abs(ref @ up) > 0.99:  # a y-up scene (glTF): its forward, -z, stands in for +y
+            ref = np.array([0.0, 0.0, -1.0])
         y = ref - (ref @ up) * up
         y /= np.linalg.norm(y)
         x = np.cross(y, up)  # the scene's "east" when north = 0 (right-handed: x = y x z)
