@@ -382,7 +382,11 @@ def test_dgp_of_a_furnace_fisheye_by_hand_and_by_evalglare(write_scene, tmp_path
     dgp_eg, ev_eg, n_eg = _evalglare(tmp_path / "f.hdr")
     assert n_eg == 0
     assert res.E_v == pytest.approx(ev_eg, rel=3e-3) and res.dgp == pytest.approx(dgp_eg, abs=2e-3)
-    rep = glare.views_report(replace(scene, sky=object()), sol)["eye"]
+    from radiosity.daylight.sky import Sky
+
+    # a sky over the closed furnace: the report gives DGP, and no daylight gets in
+    sky = Sky(model="uniform", horizontal_illuminance=10000.0, up=np.asarray(scene.up, dtype=float))
+    rep = glare.views_report(replace(scene, sky=sky), sol)["eye"]
     assert rep["DGP"] == pytest.approx(res.dgp, rel=0.02) and rep["E_v"] == pytest.approx(200.0, rel=0.02)
     assert rep["UGR"] is None  # no luminaires
 
