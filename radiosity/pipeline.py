@@ -102,11 +102,11 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
-    emitters, emitter_info = _emitter_plan(scene, mesh, spec)
-    emit_direct = None
+    emitters, emitter_info = _emitter_plan(scene, mesh, spec, settings)
+    emit_direct = emit_caustic = None
     if emitters:
         with timer.stage("emitter_light"):
-            emit_direct, emitter_info["cached"] = _emitter_direct_cached(
+            emit_direct, emit_caustic, emitter_info["cached"] = _emitter_direct_cached(
                 mesh, emitters, ff.hidden, use_cache, cache_folder)
         say(f"emitter light: {len(emitters)} emitting polygons by shadow rays")
     with timer.stage("solve"):
@@ -123,6 +123,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
+            if emit_caustic is not None and refinement["elements_after"] != refinement["elements_before"]:
+                # the emitters' light by way of mirrors and panes on the refined elements
+                emit_caustic = _emitter_direct_cached(mesh, emitters, ff.hidden, use_cache, cache_folder)[1]
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -170,11 +173,15 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    "skipped": _skipped(scene, emitter_info)},
         "timings": timer.stages,
     }
+    caustic = np.zeros(mesh.n_elements)
+    if emit_caustic is not None:
+        caustic = caustic + emit_caustic @ LUMINOUS  # emitters seen by way of mirrors and panes
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
                     irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                     surface_id=mesh.elem_surface, material_id=mesh.elem_material,
-                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
+                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
+                    caustic=caustic)
 
 
 def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(), spec=None):
@@ -222,17 +229,23 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
     return out, cached
 
 
-def _emitter_plan(scene, mesh, spec):
-    """Whether the emitters' direct light is cast by shadow rays (radiosity.transport.emitting_surfaces): returns
-    (emitting polygons or [], the summary's "emitters" record)."""
+def _emitter_plan(scene, mesh, spec, settings):
+    """Whether the emitters' light is cast by shadow rays (radiosity.transport.emitting_surfaces),
+    by way of planar mirrors and panes too (image emitters, to ``specular_depth``): returns
+    (an `EmitterSet` or [], the summary's "emitters" record)."""
+    from radiosity.formfactors.mirrors import MAX_PLANAR_MIRRORS
     from radiosity.transport import emitting_surfaces as em
+    from radiosity.transport.specular import MIRROR, PANE
 
     if not any(np.any(np.asarray(m.emittance) > 0) for m in scene.materials):
         return [], {"method": "none", "reason": "no emitting surfaces"}
     if spec is not None:
-        return [], {"method": "form_factors",
-                          "reason": "mirrors or panes: the extended form factors carry the "
-                                    "emitters' light, by way of them too"}
+        planes = {k: len(np.unique(mesh.patch_polygon[spec.kind == k])) for k in (MIRROR, PANE)}
+        if planes[MIRROR] + planes[PANE] > MAX_PLANAR_MIRRORS:
+            return [], {"method": "form_factors",
+                        "reason": f"{planes[MIRROR]} mirror and {planes[PANE]} pane polygons is over "
+                                  f"{MAX_PLANAR_MIRRORS} (a curved mirror's facets): the extended form "
+                                  f"factors carry the emitters' light by way of them"}
     polygons = em.emitting_polygons(scene)
     if not em.all_small(polygons, float(mesh.elem_area.sum())):
         return [], {"method": "form_factors", "polygons": len(polygons),
@@ -243,15 +256,20 @@ def _emitter_plan(scene, mesh, spec):
     if rays > em.RAY_BUDGET:
         return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"{rays} shadow rays is over the budget of {em.RAY_BUDGET}"}
-    return polygons, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
+    emitters = em.emitter_set(scene, polygons, settings.specular_depth, settings.specular_threshold, spec)
+    return emitters, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
                       "points_per_element": em.POINTS_PER_SIDE ** 2,
-                      "samples_per_polygon": em.VISIBILITY_SAMPLES}
+                      "samples_per_polygon": em.VISIBILITY_SAMPLES,
+                      "reflectors": len(emitters.reflectors), "image_chains": len(emitters.chains),
+                      "through_panes": emitters.panes}
 
 
 def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder):
-    """(ne, 3) lux from `radiosity.transport.emitting_surfaces.emitter_direct`, cached by mesh and emitters."""
+    """(total (ne, 3) lux, caustic (ne, 3) lux, cached) from
+    `radiosity.transport.emitting_surfaces.emitter_light`, cached by mesh, emitters and optics."""
     import hashlib
 
+    from radiosity import tolerances
     from radiosity.transport import emitting_surfaces as em
 
     h = hashlib.sha256(f"emitters-v{ff_cache.CACHE_VERSION}:{ff_cache.mesh_digest(mesh)}:{em.POINTS_PER_SIDE}:"
@@ -260,17 +278,34 @@ def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder):
     for e in emitters:
         for a in (e.outline, e.emittance, e.points):
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    spec = getattr(emitters, "spec", None)
+    if spec is not None:
+        h.update(repr([(c.emitter, c.path) for c in emitters.chains]).encode())
+        h.update(repr([(r.outline.tolist(), r.normal.tolist(), r.specular, r.ior, r.transmittance)
+                       for r in emitters.reflectors]).encode())
+        h.update(np.concatenate([spec.kind, spec.ior, spec.transmittance, spec.specular]).tobytes())
     key = h.hexdigest()
     if use_cache:
         arr = ff_cache.load_array(key, cache_folder)
-        if arr is not None and arr.shape == (mesh.n_elements, 3):
-            return arr, True
+        if arr is not None and arr.shape == (mesh.n_elements, 6):
+            return arr[:, :3], arr[:, 3:], True
     from raytrace.intersect import Intersector
 
-    out = em.emitter_direct(mesh, emitters, Intersector(mesh.patch_triangles()[0]), hidden)
+    triangles, tri_patch = mesh.patch_triangles()
+    engine = Intersector(triangles)
+    visibility, skip = None, None
+    if getattr(emitters, "panes", False):
+        from functools import partial
+
+        from radiosity.transport.specular import PANE, transmission
+
+        visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, spec,
+                             offset=tolerances.SURFACE_OFFSET * mesh.diagonal)
+        skip = spec.kind[mesh.elem_patch] == PANE
+    total, caustic = em.emitter_light(mesh, emitters, engine, hidden, visibility=visibility, skip=skip)
     if use_cache:
-        ff_cache.store_array(key, out, cache_folder)
-    return out, False
+        ff_cache.store_array(key, np.concatenate([total, caustic], axis=1), cache_folder)
+    return total, caustic, False
 
 
 def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct=None):

@@ -21,9 +21,17 @@ of the light and all of its sharpest gradients, so it is computed here as the lu
 
 The radiosity system then solves for the *reflected* radiosity R = B - E, with source
 rho * (direct light of luminaires and emitters), and B = E + R: the form factors carry only
-reflected light, which is smooth. Scenes with mirrors or panes keep the emitters in the form
-factors, whose extended rows also carry the emitters' light by way of the mirrors, and so do
-scenes with a large emitter (see SMALL_EMITTER_FRACTION).
+reflected light, which is smooth. Scenes with a large emitter keep the emitters in the form
+factors (see SMALL_EMITTER_FRACTION).
+
+In scenes with planar mirrors and panes (`EmitterSet` carries them) the emitters' light by way
+of them is cast here too, so the extended form factors again carry only reflected light:
+
+* through panes: V(x, q) counts each target's shadow ray with the Fresnel slab transmittance of
+  the panes it crosses (`radiosity.transport.specular.transmission`), the clear part staying
+  direct and the part through glass going to the caustic;
+* by way of mirrors and pane reflections: image emitters clipped to the reflectors' outlines
+  (`radiosity.transport.image_emitters`), to ``specular_depth`` reflections, all caustic.
 """
 
 from __future__ import annotations
@@ -135,15 +143,16 @@ def point_factors(points: np.ndarray, normals: np.ndarray, emitter: EmittingPoly
 
 
 def visible_fraction(points, normals, emitter: EmittingPolygon, intersector, offset: float,
-                     *, chunk: int = 1 << 21) -> np.ndarray:
+                     *, chunk: int = 1 << 21, visibility=None) -> np.ndarray:
     """(m,) kernel-weighted fraction of the emitter's targets that shadow rays reach from each
-    point (1 where none of them lies in the point's hemisphere: nothing to block)."""
+    point (1 where none of them lies in the point's hemisphere: nothing to block); through
+    panes where ``visibility`` (`radiosity.transport.specular.transmission`) says."""
     from radiosity.transport.luminaires import shadowed_kernel
 
     out = np.ones(len(points))
     normal = np.broadcast_to(emitter.normal, emitter.points.shape)
     for s, g, seen in shadowed_kernel(points, normals, emitter.points, normal, intersector,
-                                      offset, chunk=chunk):
+                                      offset, chunk=chunk, visibility=visibility):
         total = g @ emitter.areas
         ok = total > 0
         block = out[s]  # a view
@@ -156,23 +165,101 @@ def ray_count(mesh, emitters) -> int:
     return int(mesh.n_elements * POINTS_PER_SIDE ** 2 * sum(len(e.points) for e in emitters))
 
 
-def emitter_direct(mesh, emitters, intersector, hidden) -> np.ndarray:
-    """(ne, 3) lux: each element's direct irradiance from the emitting polygons, averaged over
-    M stratified points (see the module docstring); 0 for hidden elements."""
+@dataclass(frozen=True)
+class EmitterSet:
+    """The emitting polygons cast by shadow rays and the optics their light passes: the
+    reflectors (`radiosity.transport.image_emitters.Reflector`) and image chains of the scene's
+    planar mirrors and panes, and ``spec`` the per-patch kinds (None without mirrors or panes).
+    Iterates, indexes and counts as its polygons."""
+
+    polygons: tuple
+    reflectors: tuple = ()
+    chains: tuple = ()
+    spec: object = None
+
+    def __len__(self):
+        return len(self.polygons)
+
+    def __iter__(self):
+        return iter(self.polygons)
+
+    def __getitem__(self, i):
+        return self.polygons[i]
+
+    @property
+    def panes(self) -> bool:
+        from radiosity.transport.specular import PANE
+
+        return self.spec is not None and bool(np.any(self.spec.kind == PANE))
+
+
+def emitter_set(scene, polygons, depth: int, threshold: float, spec=None) -> EmitterSet:
+    """An `EmitterSet` of ``polygons`` with the scene's reflectors and their image chains to
+    ``depth`` reflections and weights down to ``threshold`` (the ``[solve]`` settings
+    ``specular_depth`` and ``specular_threshold``)."""
+    from radiosity.transport.image_emitters import image_chains, scene_reflectors
+
+    reflectors = tuple(scene_reflectors(scene)) if spec is not None else ()
+    chains = tuple(image_chains(polygons, reflectors, depth, threshold)) if reflectors else ()
+    return EmitterSet(tuple(polygons), reflectors, chains, spec)
+
+
+def emitter_light(mesh, emitters, intersector, hidden, *, visibility=None, skip=None):
+    """Each element's irradiance from the emitting polygons, averaged over M stratified points
+    (see the module doc); 0 for hidden and ``skip`` (ne,) elements (panes).
+
+    emitters : a list of `EmittingPolygon` or an `EmitterSet` (whose image chains add the light
+        by way of mirrors and pane reflections)
+    visibility : shadow rays through panes (`radiosity.transport.specular.transmission` over
+        the mesh's patch triangles), or None
+    Returns (total (ne, 3) lux, caustic (ne, 3) lux: the part of total by way of mirrors or
+    panes).
+    """
     from radiosity.transport.luminaires import element_points, uncovered_weights
 
     pts, k = element_points(mesh, POINTS_PER_SIDE)
     normals = np.repeat(mesh.elem_normal, k, axis=0)
-    keep = np.repeat(~hidden, k)
+    off = np.asarray(hidden, dtype=bool) | (np.asarray(skip, dtype=bool) if skip is not None else False)
+    keep = np.repeat(~off, k)
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
     weights = uncovered_weights(pts, normals, intersector, offset, k)
     keep &= weights > 0
-    out = np.zeros((mesh.n_elements, 3))
+    total = np.zeros((len(pts), 3))
+    caustic = np.zeros((len(pts), 3))
     for em in emitters:
         f = np.zeros(len(pts))
         f[keep] = point_factors(pts[keep], normals[keep], em)
         live = f > 0
-        if live.any():
-            f[live] *= visible_fraction(pts[live], normals[live], em, intersector, offset)
-        out += (f * weights).reshape(-1, k).sum(axis=1)[:, None] * em.emittance[None, :]
-    return out
+        if not live.any():
+            continue
+        clear = f.copy()
+        clear[live] *= visible_fraction(pts[live], normals[live], em, intersector, offset)
+        total += clear[:, None] * em.emittance[None, :]
+        if visibility is not None:
+            through = f.copy()
+            through[live] *= visible_fraction(pts[live], normals[live], em, intersector, offset,
+                                              visibility=visibility)
+            glass = np.maximum(through - clear, 0.0)[:, None] * em.emittance[None, :]
+            total += glass
+            caustic += glass
+    chains = getattr(emitters, "chains", ())
+    if chains:
+        from radiosity.transport.image_emitters import image_light
+
+        idx = np.nonzero(keep)[0]
+        img = np.zeros((len(pts), 3))
+        img[idx] = image_light(pts[idx], normals[idx], emitters.polygons, chains, emitters.reflectors,
+                               intersector, offset, mesh.diagonal, visibility=visibility)
+        total += img
+        caustic += img
+
+    def per_element(a):
+        return (a * weights[:, None]).reshape(-1, k, 3).sum(axis=1)
+
+    return per_element(total), per_element(caustic)
+
+
+def emitter_direct(mesh, emitters, intersector, hidden) -> np.ndarray:
+    """(ne, 3) lux: each element's direct irradiance from the emitting polygons (no mirrors or
+    panes), `emitter_light`'s total."""
+    return emitter_light(mesh, emitters, intersector, hidden)[0]
