@@ -168,11 +168,14 @@ def grid_points(grid, sol: Solution, up, rays: SceneRays, scene_path=None):
 
 
 def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int, *, seed=0,
-                    specular_depth: int = 4, specular_threshold: float = 1e-3):
+                    specular_depth: int = 4, specular_threshold: float = 1e-3,
+                    imaged: bool = False):
     """Indirect irradiance (k, 3) lux at points: mean reflected radiosity (B - E) over
     stratified cosine-weighted rays, followed through mirrors and panes by ray trees of at most
     ``specular_depth`` specular bounces, branches below ``specular_threshold`` of a primary
-    ray's weight dropped (the ``[solve]`` settings of the same names)."""
+    ray's weight dropped (the ``[solve]`` settings of the same names). ``imaged``: the
+    emitters seen in mirrors are in the caustic part (image emitters,
+    `radiosity.transport.image_emitters`), so reflected paths read B - E as well."""
     from raytrace.sampling import cosine_hemisphere, frame_from_normal
 
     k = len(points)
@@ -206,7 +209,7 @@ def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int
                                               reflections=True)
             # an emitter seen in a mirror is not in the direct part (straight shadow rays, also
             # through panes), so a reflected path reads its whole radiosity
-            seen = np.where(mirrored[:, None], sol.radiosity[e], reflected[e])
+            seen = np.where(mirrored[:, None] & (not imaged), sol.radiosity[e], reflected[e])
             acc = np.zeros((m, 3))
             np.add.at(acc, r, w[:, None] * seen)
             out[s:s + per] = acc
@@ -244,12 +247,21 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     mirrors = scene_mirrors(scene) if depth >= 1 else []
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
+    from radiosity.transport.image_emitters import imaged_emitters
+
+    images = imaged_emitters(scene, sol.summary, depth, threshold) if spec is not None else None
     out = []
     for grid in scene.grids:
         pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays, scene.path)
         normals = np.tile(normal, (len(pts), 1))
         direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset,
-                                 visibility=visibility)
+                                 visibility=None if images is not None else visibility)
+        caustic = np.zeros_like(direct)
+        if images is not None:  # the emitters by way of mirrors and panes, as the solve cast them
+            if visibility is not None:
+                caustic += area_irradiance(pts, normals, samples, rays.engine, rays.offset,
+                                           visibility=visibility) - direct
+            caustic += images.light(pts, normals, rays.engine, rays.offset, rays.diagonal, visibility)
         for src in sources:
             h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=visibility)
             if mirrors:
@@ -257,9 +269,9 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
                                          visibility=visibility)
             direct += h[:, None] * src.color
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
-                                   specular_threshold=threshold)
+                                   specular_threshold=threshold, imaged=images is not None)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
-                              indirect=indirect, shape=shape, index=index, axes=axes,
+                              indirect=indirect, caustic=caustic, shape=shape, index=index, axes=axes,
                               dropped=int(shape[0] * shape[1] - len(pts))))
     return out
 

@@ -169,7 +169,8 @@ def ray_count(mesh, emitters) -> int:
 class EmitterSet:
     """The emitting polygons cast by shadow rays and the optics their light passes: the
     reflectors (`radiosity.transport.image_emitters.Reflector`) and image chains of the scene's
-    planar mirrors and panes, and ``spec`` the per-patch kinds (None without mirrors or panes).
+    planar mirrors and panes, and ``spec`` the per-patch kinds (`SpecularPatches`; None without
+    mirrors or panes, True for sensor points, whose shadow rays get their own).
     Iterates, indexes and counts as its polygons."""
 
     polygons: tuple
@@ -188,9 +189,20 @@ class EmitterSet:
 
     @property
     def panes(self) -> bool:
-        from radiosity.transport.specular import PANE
+        """Whether the patches (``spec``) hold a pane: shadow rays then see through glass."""
+        from radiosity.transport.specular import PANE, SpecularPatches
 
-        return self.spec is not None and bool(np.any(self.spec.kind == PANE))
+        return isinstance(self.spec, SpecularPatches) and bool(np.any(self.spec.kind == PANE))
+
+    def light(self, points, normals, intersector, offset: float, scale: float, visibility=None):
+        """(m, 3) lux at points (m, 3) m with unit normals (m, 3) by way of the reflectors:
+        `radiosity.transport.image_emitters.image_light` over this set's chains."""
+        from radiosity.transport.image_emitters import image_light
+
+        if not self.chains:
+            return np.zeros((len(points), 3))
+        return image_light(points, normals, self.polygons, self.chains, self.reflectors, intersector,
+                           offset, scale, visibility=visibility)
 
 
 def emitter_set(scene, polygons, depth: int, threshold: float, spec=None) -> EmitterSet:
@@ -242,14 +254,10 @@ def emitter_light(mesh, emitters, intersector, hidden, *, visibility=None, skip=
             glass = np.maximum(through - clear, 0.0)[:, None] * em.emittance[None, :]
             total += glass
             caustic += glass
-    chains = getattr(emitters, "chains", ())
-    if chains:
-        from radiosity.transport.image_emitters import image_light
-
+    if getattr(emitters, "chains", ()):
         idx = np.nonzero(keep)[0]
         img = np.zeros((len(pts), 3))
-        img[idx] = image_light(pts[idx], normals[idx], emitters.polygons, chains, emitters.reflectors,
-                               intersector, offset, mesh.diagonal, visibility=visibility)
+        img[idx] = emitters.light(pts[idx], normals[idx], intersector, offset, mesh.diagonal, visibility)
         total += img
         caustic += img
 

@@ -348,3 +348,15 @@ def image_light(points, normals, emitters, chains, reflectors, intersector, offs
                                  visibility=visibility)
         out += f[:, None] * emitters[c.emitter].emittance[None, :]
     return out
+
+
+def imaged_emitters(scene, summary, depth: int, threshold: float):
+    """The `radiosity.transport.emitting_surfaces.EmitterSet` of a scene with mirrors or panes
+    whose solution cast its emitters by shadow rays (``summary["emitters"]["method"]``), so that
+    sensor points take the same image light; None where the form factors carried them."""
+    from radiosity.transport import emitting_surfaces as em
+    from radiosity.transport.specular import has_specular
+
+    if (summary or {}).get("emitters", {}).get("method") != "shadow_rays" or not has_specular(scene.materials):
+        return None
+    return em.emitter_set(scene, em.emitting_polygons(scene), depth, threshold, spec=True)
