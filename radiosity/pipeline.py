@@ -252,11 +252,18 @@ def _emitter_plan(scene, mesh, spec, settings):
                           "reason": f"an emitting polygon covers more than "
                                     f"{100 * em.SMALL_EMITTER_FRACTION:g} % of the scene's area: "
                                     f"the hemicube resolves it"}
-    rays = em.ray_count(mesh, polygons)
+    emitters = em.emitter_set(scene, polygons, settings.specular_depth, settings.specular_threshold, spec)
+    if emitters is None:
+        from radiosity.transport.image_emitters import MAX_IMAGE_CHAINS
+
+        return [], {"method": "form_factors", "polygons": len(polygons),
+                    "reason": f"more than {MAX_IMAGE_CHAINS} image chains through the mirrors and panes "
+                              f"to specular_depth {settings.specular_depth}: the extended form factors "
+                              f"carry the emitters' light by way of them"}
+    rays = em.ray_count(mesh, emitters)
     if rays > em.RAY_BUDGET:
         return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"{rays} shadow rays is over the budget of {em.RAY_BUDGET}"}
-    emitters = em.emitter_set(scene, polygons, settings.specular_depth, settings.specular_threshold, spec)
     return emitters, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
                       "points_per_element": em.POINTS_PER_SIDE ** 2,
                       "samples_per_polygon": em.VISIBILITY_SAMPLES,

@@ -31,3 +31,6 @@ MAX_ASPECT = 2.0
 MAX_REFLECTANCE = 1.0
 #: Gauss-Seidel gives up after this many sweeps and reports non-convergence
 MAX_SWEEPS = 100_000
+#: image emitters (radiosity.transport.image_emitters): a point or polygon within this fraction
+#: of the scene's size of a reflector's plane lies in it (a coplanar mirror sees nothing of it)
+IMAGE_PLANE = 1e-9

@@ -90,17 +90,21 @@ def test_point_factors_clip_to_the_hemisphere():
     assert emitters.point_factors(x, n, through)[0] == pytest.approx(exact, rel=1e-6)
 
 
-def test_mirror_scene_keeps_emitters_in_the_form_factors(write_scene):
+def test_mirror_scene_casts_emitters_and_their_images(write_scene):
+    """With a mirror the emitters' light is still cast by shadow rays, by way of the mirror as
+    an image emitter too (radiosity.transport.image_emitters; tests/test_image_emitters.py
+    checks it against the integrals)."""
     scene = load_scene(write_scene(SCENE.replace('[materials.black]\nreflectance = 0.0', '''[materials.black]
 reflectance = 0.0
 [materials.mirror]
 specular = 0.9''') + """
 [[surfaces]]
 name = "mirror"
-polygon = [[1, -1, 0.1], [1, 1, 0.1], [1, 1, 1.5], [1, -1, 1.5]]
+polygon = [[1, -1, 1.5], [1, 1, 1.5], [1, 1, 0.1], [1, -1, 0.1]]
 material = "mirror"
 """))
     sol = solve_scene(scene, scene_settings(scene, backend="raycast", max_element_area=0.25), workers=1,
                       use_cache=False)
-    assert "emitter_light" not in sol.summary["stages"]["ran"]
-    assert "mirror" in sol.summary["stages"]["skipped"]["emitter_light"]
+    assert "emitter_light" in sol.summary["stages"]["ran"]
+    assert sol.summary["emitters"]["image_chains"] == 1
+    assert sol.caustic.max() > 0

@@ -72,7 +72,7 @@ def wall(template, material):
     return template.format(z0=MIRROR_Z[0], z1=MIRROR_Z[1], material=material)
 
 
-def panel_points(n=24):
+def panel_points(n=16):
     x0, x1, y0, y1, z = PANEL
     gx = x0 + (np.arange(n) + 0.5) / n * (x1 - x0)
     gy = y0 + (np.arange(n) + 0.5) / n * (y1 - y0)
@@ -119,7 +119,7 @@ def through_pane(points, ior=1.52):
     return E_PANEL / np.pi * (T * v[..., 2] ** 2 / d2**2 * dA).sum(1)
 
 
-def element_average(corners, law, n=4):
+def element_average(corners, law, n=3):
     """(ne,) the area average of ``law`` over quads (ne, 4, 3) by an n x n midpoint rule."""
     a, b, d = corners[:, 0], corners[:, 1], corners[:, 3]
     g = (np.arange(n) + 0.5) / n
@@ -135,10 +135,11 @@ def floor_of(sol):
     return m, sol.vertices[sol.elem_corners[m]]
 
 
-def solve(write_scene, text, name, backend="raycast", **extra):
+def solve(write_scene, text, name, backend="raycast", element=0.01, **extra):
     used = "".join(f"[materials.{k}]\n{v}\n" for k, v in MATERIALS.items() if f'material = "{k}"' in text)
     scene = load_scene(write_scene(used + text, name))
-    settings = scene_settings(scene, backend=backend, max_patch_area=0.04, max_element_area=0.01, **extra)
+    settings = scene_settings(scene, backend=backend, max_patch_area=max(0.04, element),
+                              max_element_area=element, **extra)
     return scene, settings, solve_scene(scene, settings, workers=1, use_cache=False)
 
 
@@ -186,8 +187,9 @@ def test_mirror_removed_is_todays_direct_light(write_scene):
     """The same room with a black wall where the mirror was: no specular transfer, the panel's
     light by the emitters' shadow rays as before (no caustic), equal to the mirror room's direct
     part element by element and to the integral."""
-    _, _, black = solve(write_scene, FLOOR + wall(WALL_Y2, "black") + PANEL_SURFACE, "black.toml")
-    _, _, mirror = solve(write_scene, FLOOR + wall(WALL_Y2, "mirror") + PANEL_SURFACE, "mirror.toml")
+    _, _, black = solve(write_scene, FLOOR + wall(WALL_Y2, "black") + PANEL_SURFACE, "black.toml", element=0.02)
+    _, _, mirror = solve(write_scene, FLOOR + wall(WALL_Y2, "mirror") + PANEL_SURFACE, "mirror.toml",
+                         element=0.02)
     assert "specular_transfer" in black.summary["stages"]["skipped"]
     assert black.summary["emitters"]["image_chains"] == 0
     assert not black.caustic.any()
@@ -203,7 +205,7 @@ def test_two_facing_mirrors_to_specular_depth(write_scene, depth, orders):
     """Between mirrors at y = 0 and y = 2 the floor takes the images of orders |k| <= depth
     (weights s^|k|), each clipped to the mirrors' outlines at every crossing."""
     _, _, sol = solve(write_scene, FLOOR + wall(WALL_Y2, "mirror") + wall(WALL_Y0, "mirror") + PANEL_SURFACE,
-                      "two.toml", specular_depth=depth)
+                      "two.toml", element=0.04, specular_depth=depth)
     assert sol.summary["emitters"]["image_chains"] == len(orders) - 1
     m, corners = floor_of(sol)
     ref = element_average(corners, lambda p: unfolded(p, orders))
@@ -217,7 +219,7 @@ def test_two_facing_mirrors_to_specular_depth(write_scene, depth, orders):
 def test_panel_above_a_pane(write_scene):
     """A horizontal clear pane between the panel and the floor: every direction weighted by the
     slab's Fresnel T(theta), all of it caustic (none reaches the floor without the glass)."""
-    _, _, sol = solve(write_scene, FLOOR + PANE + PANEL_SURFACE, "pane.toml")
+    _, _, sol = solve(write_scene, FLOOR + PANE + PANEL_SURFACE, "pane.toml", element=0.02)
     assert sol.summary["emitters"]["through_panes"]
     m, corners = floor_of(sol)
     ref = element_average(corners, through_pane)

@@ -161,8 +161,11 @@ def visible_fraction(points, normals, emitter: EmittingPolygon, intersector, off
 
 
 def ray_count(mesh, emitters) -> int:
-    """Shadow rays `emitter_direct` would cast at most."""
-    return int(mesh.n_elements * POINTS_PER_SIDE ** 2 * sum(len(e.points) for e in emitters))
+    """Shadow rays `emitter_light` would cast at most: to every target of every emitter (twice
+    through panes), and along every leg of every image chain."""
+    per_point = sum(len(e.points) for e in emitters) * (2 if getattr(emitters, "panes", False) else 1)
+    per_point += sum(len(emitters[c.emitter].points) * (len(c.path) + 1) for c in getattr(emitters, "chains", ()))
+    return int(mesh.n_elements * POINTS_PER_SIDE ** 2 * per_point)
 
 
 @dataclass(frozen=True)
@@ -205,15 +208,18 @@ class EmitterSet:
                            offset, scale, visibility=visibility)
 
 
-def emitter_set(scene, polygons, depth: int, threshold: float, spec=None) -> EmitterSet:
+def emitter_set(scene, polygons, depth: int, threshold: float, spec=None):
     """An `EmitterSet` of ``polygons`` with the scene's reflectors and their image chains to
     ``depth`` reflections and weights down to ``threshold`` (the ``[solve]`` settings
-    ``specular_depth`` and ``specular_threshold``)."""
-    from radiosity.transport.image_emitters import image_chains, scene_reflectors
+    ``specular_depth`` and ``specular_threshold``); None where there would be more than
+    `radiosity.transport.image_emitters.MAX_IMAGE_CHAINS` chains."""
+    from radiosity.transport.image_emitters import MAX_IMAGE_CHAINS, image_chains, scene_reflectors
 
     reflectors = tuple(scene_reflectors(scene)) if spec is not None else ()
-    chains = tuple(image_chains(polygons, reflectors, depth, threshold)) if reflectors else ()
-    return EmitterSet(tuple(polygons), reflectors, chains, spec)
+    chains = image_chains(polygons, reflectors, depth, threshold, limit=MAX_IMAGE_CHAINS) if reflectors else ()
+    if chains is None:
+        return None
+    return EmitterSet(tuple(polygons), reflectors, tuple(chains), spec)
 
 
 def emitter_light(mesh, emitters, intersector, hidden, *, visibility=None, skip=None):

@@ -35,9 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: a receiving point or clipped piece this close to a reflector's plane (fraction of the
-#: scene's diagonal) is taken as lying in it
-PLANE_EPS = 1e-9
+from radiosity.tolerances import IMAGE_PLANE as PLANE_EPS
+
+#: more image chains than this (many mirrors to a deep specular_depth) and the emitters stay in
+#: the extended form factors, whose passes and ray trees are bounded otherwise
+MAX_IMAGE_CHAINS = 64
 
 
 @dataclass(frozen=True)
@@ -126,10 +128,11 @@ def clip_front(poly: np.ndarray, point: np.ndarray, normal: np.ndarray) -> np.nd
     from radiosity.scene.geometry import plane_frame, polygon_normal_area, to_plane
 
     h = (poly - point) @ normal
+    eps = PLANE_EPS * (1.0 + float(np.abs(poly).max()))
+    if np.all(h <= eps):
+        return np.zeros((0, 3))  # behind, or in the plane (a coplanar mirror sees nothing of it)
     if np.all(h >= 0):
         return poly
-    if np.all(h <= 0):
-        return np.zeros((0, 3))
     n, _ = polygon_normal_area(poly)
     o, u, v = plane_frame(poly, n)
     xy = to_plane(poly, (o, u, v))
@@ -168,9 +171,11 @@ def half_planes(a, b, c, extent: float):
     return shapely.polygons(ring)
 
 
-def image_chains(emitters, reflectors, depth: int, threshold: float) -> list:
+def image_chains(emitters, reflectors, depth: int, threshold: float, *, limit: int | None = None):
     """The chains (`ImageChain`) of every emitting polygon (`EmittingPolygon`) through the
-    reflectors, to ``depth`` reflections, weights down to ``threshold``, breadth first."""
+    reflectors, to ``depth`` reflections, weights down to ``threshold``, breadth first; None
+    as soon as there are more than ``limit`` (the caller leaves the emitters to the form
+    factors)."""
     out = []
     for ei, em in enumerate(emitters):
         # state: (path, image, normal, windows (earlier), last window, targets, weight)
@@ -205,6 +210,8 @@ def image_chains(emitters, reflectors, depth: int, threshold: float) -> list:
                     chain = ImageChain(ei, path + (ri,), img_r, n_r, wins_r, window,
                                        r.reflect(targets), w)
                     out.append(chain)
+                    if limit is not None and len(out) > limit:
+                        return None
                     nxt.append((chain.path, img_r, n_r, wins_r, window, chain.targets, w))
             frontier = nxt
     return out
