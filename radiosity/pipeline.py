@@ -176,6 +176,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     caustic = np.zeros(mesh.n_elements)
     if emit_caustic is not None:
         caustic = caustic + emit_caustic @ LUMINOUS  # emitters seen by way of mirrors and panes
+        emitter_info["caustic_lm"] = float((emit_caustic @ LUMINOUS * mesh.elem_area * ~ff.hidden).sum())
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
                     irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,

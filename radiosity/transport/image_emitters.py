@@ -40,6 +40,10 @@ from radiosity.tolerances import IMAGE_PLANE as PLANE_EPS
 #: more image chains than this (many mirrors to a deep specular_depth) and the emitters stay in
 #: the extended form factors, whose passes and ray trees are bounded otherwise
 MAX_IMAGE_CHAINS = 64
+#: a chain of at least this weight takes all the emitter's visibility targets; weaker chains
+#: take a proportional share, at least MIN_CHAIN_TARGETS
+STRONG_CHAIN = 0.5
+MIN_CHAIN_TARGETS = 16
 
 
 @dataclass(frozen=True)
@@ -106,7 +110,9 @@ class ImageChain:
     image : (j, 3) m, the emitter's image clipped to what can reach the receivers; image_normal (3,)
     windows : the earlier windows W_1 .. W_{k-1} (each (j, 3) m, clipped), last W_k = path[-1]
     last : (j, 3) m, the last reflector's outline clipped to the front of the one before it
-    targets : (K, 3) m, the emitter's targets imaged by the chain; weight : the chain's bound
+    targets : (K, 3) m, the emitter's targets imaged by the chain, areas (K,) m2 theirs
+        (every stride-th of the emitter's: fewer for a weak chain, see `chain_targets`)
+    weight : the chain's bound
     """
 
     emitter: int
@@ -116,6 +122,7 @@ class ImageChain:
     windows: tuple
     last: np.ndarray
     targets: np.ndarray
+    areas: np.ndarray
     weight: float
 
 
@@ -207,14 +214,23 @@ def image_chains(emitters, reflectors, depth: int, threshold: float, *, limit: i
                     img_r = r.reflect(img)[::-1].copy()
                     n_r = normal - 2.0 * (normal @ r.normal) * r.normal
                     wins_r = tuple(r.reflect(p)[::-1].copy() for p in wins)
+                    stride = chain_stride(len(em.points), w)
                     chain = ImageChain(ei, path + (ri,), img_r, n_r, wins_r, window,
-                                       r.reflect(targets), w)
+                                       r.reflect(targets)[::stride], em.areas[::stride], w)
                     out.append(chain)
                     if limit is not None and len(out) > limit:
                         return None
-                    nxt.append((chain.path, img_r, n_r, wins_r, window, chain.targets, w))
+                    nxt.append((chain.path, img_r, n_r, wins_r, window, r.reflect(targets), w))
             frontier = nxt
     return out
+
+
+def chain_stride(k: int, weight: float) -> int:
+    """The stride over an emitter's k targets for a chain of ``weight``: all of them at
+    STRONG_CHAIN and above, down to MIN_CHAIN_TARGETS for a weak chain (a pane's reflection,
+    a deep one), whose light matters less and whose shadows are blurred by the distance."""
+    want = max(MIN_CHAIN_TARGETS, int(round(k * min(1.0, weight / STRONG_CHAIN))))
+    return max(1, k // want)
 
 
 def chain_factors(points, normals, chain: ImageChain, reflectors, scale: float) -> np.ndarray:
@@ -237,12 +253,24 @@ def chain_factors(points, normals, chain: ImageChain, reflectors, scale: float) 
     x, nx, dx = points[live], normals[live], d_x[live]
     last_xy = to_plane(chain.last, (o, u, v))
     extent = float(np.abs(last_xy).max()) + 1.0
-    region = shapely.polygons(np.broadcast_to(last_xy, (len(live),) + last_xy.shape))
+    # the windows and the image projected from each point into the last window's plane
+    projected = []
+    lo = np.broadcast_to(last_xy.min(axis=0), (len(live), 2))
+    hi = np.broadcast_to(last_xy.max(axis=0), (len(live), 2))
     for poly in (*chain.windows, chain.image):
         d_p = (poly - o) @ n_m                              # <= 0: behind the last window
         t = dx[:, None] / (dx[:, None] - np.minimum(d_p, 0.0)[None, :])
-        proj = x[:, None] + t[..., None] * (poly[None] - x[:, None])
-        region = shapely.intersection(region, shapely.polygons(to_plane(proj, (o, u, v))))
+        xy = to_plane(x[:, None] + t[..., None] * (poly[None] - x[:, None]), (o, u, v))
+        projected.append(xy)
+        lo, hi = np.maximum(lo, xy.min(axis=1)), np.minimum(hi, xy.max(axis=1))
+    # bounding boxes first: only points whose pieces' boxes overlap go to shapely
+    sel = np.nonzero(np.all(lo < hi, axis=1))[0]
+    if len(sel) == 0:
+        return out
+    live, x, nx = live[sel], x[sel], nx[sel]
+    region = shapely.polygons(np.broadcast_to(last_xy, (len(live),) + last_xy.shape))
+    for xy in projected:
+        region = shapely.intersection(region, shapely.polygons(xy[sel]))
     # x's hemisphere in the plane: (o + s u + t v - x) . n_x > 0
     half = half_planes(nx @ u, nx @ v, np.einsum("ij,ij->i", o - x, nx), extent)
     region = shapely.intersection(region, half)
@@ -322,7 +350,7 @@ def chain_weights(points, normals, chain: ImageChain, reflectors, intersector, o
                 leg = target[idx] - at[idx]
                 w[idx] *= seen_fraction(intersector, visibility, at[idx], leg,
                                         np.linalg.norm(leg, axis=1) * (1 - 1e-6) - offset)
-            gk = g[b, k] * geo
+            gk = g[b, k] * chain.areas[k] * geo
             den = np.bincount(b, weights=gk, minlength=g.shape[0])
             num = np.bincount(b, weights=gk * w, minlength=g.shape[0])
             blk = out[s]  # a view
