@@ -68,8 +68,8 @@ margin = 0.1
 """
 
 
-def wall(template, material):
-    return template.format(z0=MIRROR_Z[0], z1=MIRROR_Z[1], material=material)
+def wall(template, material, z=MIRROR_Z):
+    return template.format(z0=z[0], z1=z[1], material=material)
 
 
 def panel_points(n=16):
@@ -80,9 +80,9 @@ def panel_points(n=16):
     return np.stack([X.ravel(), Y.ravel(), np.full(n * n, z)], axis=1), (x1 - x0) * (y1 - y0) / n**2
 
 
-def unfolded(points, orders):
+def unfolded(points, orders, z=MIRROR_Z):
     """Irradiance (m,) lux at upward-facing points (m, 3) from the panel and its images between
-    mirror planes y = 0 (facing +y) and y = 2 (facing -y), z in MIRROR_Z, x in [0, 2]: image k
+    mirror planes y = 0 (facing +y) and y = 2 (facing -y), heights z (z0, z1), x in [0, 2]: image k
     of a panel point (x, y, z) is (x, y + 2k, z) for even k, (x, 2k + 2 - y, z) for odd k; its
     light crosses the planes y = 2, 4, .. 2k (k > 0) or y = 0, -2, .. 2k + 2 (k < 0)."""
     P, dA = panel_points()
@@ -97,7 +97,7 @@ def unfolded(points, orders):
         for y in planes:
             t = (y - points[:, None, 1]) / v[..., 1]
             hit = points[:, None] + t[..., None] * v
-            ok &= (hit[..., 2] >= MIRROR_Z[0]) & (hit[..., 2] <= MIRROR_Z[1])
+            ok &= (hit[..., 2] >= z[0]) & (hit[..., 2] <= z[1])
             ok &= (hit[..., 0] >= 0) & (hit[..., 0] <= 2)
         # cos_r = v_z / d at the floor, cos_e = v_z / d at the panel (it faces down)
         out += S ** abs(k) * E_PANEL / np.pi * (np.where(ok, v[..., 2] ** 2 / d2**2, 0.0) * dA).sum(1)
@@ -202,18 +202,23 @@ def test_mirror_removed_is_todays_direct_light(write_scene):
 
 @pytest.mark.parametrize("depth, orders", [(1, [-1, 0, 1]), (2, [-2, -1, 0, 1, 2])])
 def test_two_facing_mirrors_to_specular_depth(write_scene, depth, orders):
-    """Between mirrors at y = 0 and y = 2 the floor takes the images of orders |k| <= depth
-    (weights s^|k|), each clipped to the mirrors' outlines at every crossing."""
-    _, _, sol = solve(write_scene, FLOOR + wall(WALL_Y2, "mirror") + wall(WALL_Y0, "mirror") + PANEL_SURFACE,
+    """Between mirrors at y = 0 and y = 2 (0 to 2 m high) the floor takes the images of orders
+    |k| <= depth (weights s^|k|), each clipped to the mirrors' outlines at every crossing. The
+    second order is up to 12 % of an element's light at depth 2: without it the bar fails."""
+    z = (0.0, 2.0)
+    _, _, sol = solve(write_scene, FLOOR + wall(WALL_Y2, "mirror", z) + wall(WALL_Y0, "mirror", z) + PANEL_SURFACE,
                       "two.toml", element=0.04, specular_depth=depth)
     assert sol.summary["emitters"]["image_chains"] == len(orders) - 1
     m, corners = floor_of(sol)
-    ref = element_average(corners, lambda p: unfolded(p, orders))
+    ref = element_average(corners, lambda p: unfolded(p, orders, z))
     med, worst = errors(sol.illuminance[m], ref)
     assert med <= MEDIAN and worst <= WORST, (med, worst)
-    caustic = element_average(corners, lambda p: unfolded(p, [k for k in orders if k]))
+    caustic = element_average(corners, lambda p: unfolded(p, [k for k in orders if k], z))
     med, worst = errors(sol.caustic[m], caustic, ref)
     assert med <= MEDIAN and worst <= WORST, (med, worst)
+    if depth == 2:
+        first = element_average(corners, lambda p: unfolded(p, [-1, 0, 1], z))
+        assert errors(first, ref)[1] > WORST
 
 
 def test_panel_above_a_pane(write_scene):
@@ -227,6 +232,7 @@ def test_panel_above_a_pane(write_scene):
     assert med <= MEDIAN and worst <= WORST, (med, worst)
     med, worst = errors(sol.caustic[m], ref)
     assert med <= MEDIAN and worst <= WORST, (med, worst)
-    # T(theta) is not a constant: the floor's edge sees the panel at 55 degrees (T 0.87 there,
-    # 0.92 at normal incidence), so a flat T would miss the reference's shape
-    assert ref[0] / element_average(corners[:1], lambda p: unfolded(p, [0]))[0] < 0.9
+    # T(theta) is not a constant: the flat T of normal incidence, 2 n / (n^2 + 1), misses the
+    # floor's far corners (seen at 60 degrees and more) by up to 10 %
+    flat = element_average(corners, lambda p: unfolded(p, [0])) * 2 * 1.52 / (1.52**2 + 1)
+    assert errors(flat, ref)[1] > WORST
