@@ -19,7 +19,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="radiosity", description="Radiosity lighting simulation.")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                         help="solve, analyze, batch, render, view or export (COMMAND --help for its options)")
+                         help="solve, analyze, annual, batch, render, view, export or report "
+                         "(COMMAND --help for its options)")
 
     s = sub.add_parser("solve", help="solve a scene and write OUT/solution.{vtp,npz}, summary.json",
                        description="Mesh, form factors, direct light and solve; writes OUT/solution.vtp, "
@@ -36,6 +37,14 @@ def build_parser() -> argparse.ArgumentParser:
     _solver_options(a)
     a.add_argument("--dim", action="append", default=[], metavar="NAME=FACTOR",
                    help="dim a luminaire for a what-if run (repeatable); reuses cached form factors")
+    a.add_argument("--report", type=Path, metavar="FILE", help="also write the lighting report (.html or .pdf)")
+
+    rp = sub.add_parser("report", help="the lighting report of an analyzed folder: FILE.html or FILE.pdf",
+                        description="Cover, luminaire schedule, a plan with the false-colour map and "
+                        "isolines per grid, EN 12464-1 checks, daylight factors, glare, renders and "
+                        "surfaces, from a folder `radiosity analyze` wrote.")
+    rp.add_argument("folder", type=Path, help="a folder written by `radiosity analyze`")
+    rp.add_argument("-o", "--out", type=Path, required=True, help="the report: .html (self-contained) or .pdf")
 
     b = sub.add_parser("batch", help="analyze many scenes in parallel on dask.distributed",
                        description="`analyze` for many scenes on dask.distributed: OUT/<scene>/ each and "
@@ -57,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--exposure", type=float, help="PNG exposure (default: automatic)")
     r.add_argument("--direct", choices=["solution", "rays"], default="solution",
                    help="direct light from the solution, or recomputed by shadow rays")
+    r.add_argument("--indirect", choices=["solution", "gather", "photons"], default="solution",
+                   help="diffuse light at the first hit: read from the solution, or two-pass (shadow rays, "
+                   "caustic photon map and a final gather reading the solution or the global photon map)")
     r.add_argument("--preset", choices=PRESETS, help="solver preset when the scene is solved first")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
@@ -72,6 +84,27 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--exposure", type=float, help="exposure (default: automatic)")
     v.add_argument("--false-color", action="store_true", help="false-colour luminance")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+    n = sub.add_parser("annual", help="annual daylight metrics from a weather file: OUT/annual/*.csv, OUT/report.json",
+                       description="Hourly Perez skies from an EPW weather file through daylight coefficients: "
+                       "per point DA, UDI and direct-sun hours in OUT/annual/NAME.csv, per grid sDA and "
+                       "ASE (IES LM-83) in OUT/report.json.")
+    n.add_argument("scene", type=Path, help="the scene file (.toml)")
+    n.add_argument("--weather", type=Path, required=True, help="an EPW weather file (.epw or .epw.gz)")
+    n.add_argument("-o", "--out", type=Path, required=True, help="output folder (created if missing)")
+    n.add_argument("--mf", type=int, default=1, choices=[1, 2, 4],
+                   help="sky subdivision: 1 Tregenza's 145 patches, 2 or 4 Reinhart's 577 or 2305")
+    n.add_argument("--threshold", type=float, default=300.0, help="daylight autonomy threshold, lux")
+    n.add_argument("--from-irradiance", action="store_true",
+                   help="sky and sun illuminance from the file's irradiance by Perez's efficacy "
+                   "(as Radiance's gendaymtx), not from its illuminance fields")
+    n.add_argument("--sky-rays", type=int, default=256, help="sky rays per element")
+    n.add_argument("--point-rays", type=int, default=1024, help="sky rays per sensor point")
+    n.add_argument("--preset", choices=PRESETS, help="solver preset (default: the scene's, else balanced)")
+    n.add_argument("--rays", type=int, help="gather rays per sensor point (and per element for raycast)")
+    n.add_argument("--no-cache", action="store_true", help="neither read nor write the form-factor cache")
+    n.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    n.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     e = sub.add_parser("export", help="write a solution's lit mesh to .vtp/.vtk/.vtu/.glb/.ply/.html",
                        description="The lit mesh for other tools, by the suffix of -o.")
@@ -188,6 +221,52 @@ def cmd_analyze(args) -> int:
             log(f"{name}: E_avg {st['E_avg']:.1f} lx, E_min {st['E_min']:.1f}, E_max {st['E_max']:.1f}, "
                 f"U0 {st['U0']:.2f}, {st['points']} points")
         log(f"wrote {args.out}/report.json and {args.out}/grids/")
+    if args.report is not None:
+        from radiosity.results.report import write_report_file
+
+        write_report_file(args.out, args.report)
+        if log:
+            log(f"wrote {args.report}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from radiosity.results.report import write_report_file
+
+    path = write_report_file(args.folder, args.out)
+    print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def cmd_annual(args) -> int:
+    from radiosity.daylight.annual import annual, write_annual
+    from radiosity.daylight.weather import read_weather
+    from radiosity.errors import InputError
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene.load import load_scene
+
+    scene = load_scene(args.scene, require_light=False)
+    if not scene.grids:
+        raise InputError(args.scene, "grids", "the annual metrics need at least one [[grids]] entry")
+    for name in ("threshold", "sky_rays", "point_rays"):
+        if getattr(args, name) <= 0:
+            raise InputError(args.scene, None, f"--{name.replace('_', '-')} must be positive")
+    weather = read_weather(args.weather)
+    settings = scene_settings(scene, preset=args.preset, rays=args.rays)
+    log = _log(args)
+    t0 = time.perf_counter()
+    _, grids, summary = annual(scene, weather, mf=args.mf, settings=settings, threshold=args.threshold,
+                               element_rays=args.sky_rays, point_rays=args.point_rays, log=log,
+                               use_cache=not args.no_cache, from_irradiance=args.from_irradiance)
+    summary["timings"]["total"] = time.perf_counter() - t0
+    report = write_annual(args.out, scene, weather, grids, summary, threshold=args.threshold)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    elif log:
+        for name, st in report["grids"].items():
+            log(f"{name}: sDA {st['sDA']:.1f} %, ASE {st['ASE']:.1f} %, DA_avg {st['DA_avg']:.1f} %, "
+                f"{st['points']} points")
+        log(f"wrote {args.out}/report.json and {args.out}/annual/")
     return 0
 
 
@@ -225,7 +304,8 @@ def cmd_render(args) -> int:
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     scene, sol = _scene_and_solution(args.scene, preset=args.preset, log=log)
     paths = render_views(scene, sol, args.out, view=args.view, samples=args.samples,
-                         exposure=args.exposure, direct=args.direct, progress=log is not None,
+                         exposure=args.exposure, direct=args.direct, indirect=args.indirect,
+                         preset=args.preset, progress=log is not None,
                          log=log)
     if log:
         log("wrote " + ", ".join(str(p) for p in paths))
@@ -291,7 +371,7 @@ def _check_out(args):
     from radiosity.errors import InputError
 
     out = getattr(args, "out", None)
-    if out is not None and args.command in ("solve", "analyze", "batch", "render", "view") \
+    if out is not None and args.command in ("solve", "analyze", "batch", "render", "view", "annual") \
             and out.exists() and not out.is_dir():
         raise InputError(out, None, "the output folder exists and is a file")
 
@@ -303,7 +383,8 @@ def main(argv=None) -> int:
     try:
         _check_out(args)
         return {"solve": cmd_solve, "analyze": cmd_analyze, "batch": cmd_batch,
-                "render": cmd_render, "view": cmd_view, "export": cmd_export}[args.command](args)
+                "render": cmd_render, "view": cmd_view, "export": cmd_export,
+                "report": cmd_report, "annual": cmd_annual}[args.command](args)
     except InputError as exc:
         print(f"radiosity: error: {exc.one_line()}", file=sys.stderr)
         return 2

@@ -1,11 +1,18 @@
 """Sensor grids, illuminance statistics and reports: what `radiosity analyze` writes.
 
-Illuminance at a sensor point = direct + indirect:
+Illuminance at a sensor point = direct + caustic + indirect:
 - direct: luminaires by shadow rays (exact point-source law I cos / d^2, the
   `raytrace.emitters.PointEmitter` the solve and the renderer evaluate), emitting surfaces by
   stratified shadow rays to points on their `raytrace.emitters.AreaEmitter` (soft shadows);
+- caustic: the luminaires' light by way of planar mirrors and panes, from the beams of
+  `radiosity.transport.beams` (`caustic_at_points`: the image source's law inside each beam);
 - indirect: gathered from the solution with stratified cosine-weighted rays from the point,
-  each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E).
+  each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E);
+- daylight (a [sky] or [sun]): stratified cosine-weighted rays that leave the scene read the sky
+  and the ground, the sun by a shadow ray (`radiosity.daylight.sky_light`): through open gaps it
+  is direct, through panes caustic; with a [sky] the CSV gains ``daylight_factor`` (percent of
+  the unobstructed horizontal illuminance) and report.json DF_avg/min/max/median per grid and
+  E_h_unobstructed.
 
 Work planes lie ``height`` above the floor (the lowest upward-facing surface) over its outline,
 ``margin`` in from its edges; points inside furniture or off the floor are left out. Points of
@@ -50,6 +57,7 @@ class GridResult:
     axes: tuple
     dropped: int = 0
     caustic: np.ndarray | None = None
+    unobstructed: float | None = None  # lux, E_h of the unobstructed sky and sun ([sky] scenes)
 
     def __post_init__(self):
         if self.caustic is None:
@@ -62,6 +70,14 @@ class GridResult:
 
     def stats(self) -> dict:
         return illuminance_stats(self.illuminance)
+
+    @property
+    def daylight_factor(self) -> np.ndarray | None:
+        """(k,) percent, 100 x illuminance / the unobstructed horizontal illuminance under the
+        same sky and sun; None where the scene has no [sky]."""
+        if self.unobstructed is None or self.unobstructed <= 0:
+            return None
+        return 100.0 * self.illuminance / self.unobstructed
 
 
 def illuminance_stats(values: np.ndarray) -> dict:
@@ -162,7 +178,12 @@ def grid_points(grid, sol: Solution, up, rays: SceneRays, scene_path=None):
         ok = down.hit & ~down.backface & ~(upw.hit & upw.backface)
     else:
         ahead = rays.engine.intersect(pts + rays.offset * along, along)
-        ok = ~(ahead.hit & ahead.backface)
+        back = ahead.hit & ahead.backface
+        if rays.spec is not None:  # a pane has no inside: its back is no solid's (a glazed door)
+            from radiosity.transport.specular import PANE
+
+            back &= rays.spec.kind[rays.tri_elem[np.maximum(ahead.triangle, 0)]] != PANE
+        ok = ~back
     pts, index = pts[ok], index[ok]
     return pts, normal, (nu, nv), index, (origin, u, v)
 
@@ -222,8 +243,11 @@ def gather_indirect(points, normals, sol: Solution, rays: SceneRays, n_rays: int
 
 
 def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None = None,
-                   settings=None) -> list:
+                   settings=None, sky_rays: int | None = None) -> list:
     """Illuminance on every ``[[grids]]`` entry of ``scene`` from the solution ``sol``.
+
+    sky_rays : stratified sky rays per point where the scene has a [sky] or [sun] (None:
+        ``n_rays``, at least `radiosity.daylight.sky_light.GRID_SKY_RAYS`)
 
     settings : radiosity.scene.settings.Settings whose ``specular_depth`` and
         ``specular_threshold`` bound the ray trees through mirrors and panes (None: the settings
@@ -231,9 +255,9 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         specular path is followed: neither the gathers' ray trees nor the luminaires' mirror
         images.
     """
-    from radiosity.transport.luminaires import (area_irradiance, element_emitter, image_irradiance,
-                                                make_sources, point_irradiance, scene_mirrors,
-                                                stratified_emitter_points)
+    from radiosity.transport.beams import caustic_at_points, plan_beams
+    from radiosity.transport.luminaires import (area_irradiance, element_emitter, make_sources,
+                                                point_irradiance, stratified_emitter_points)
 
     if not scene.grids:
         return []
@@ -244,12 +268,16 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     rays = SceneRays(sol, spec)
     visibility = rays.visibility()
     sources = make_sources(scene, dim=dim)
-    mirrors = scene_mirrors(scene) if depth >= 1 else []
+    trace, _ = plan_beams(scene, sources, depth, threshold)  # the light by way of mirrors and panes
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
     from radiosity.transport.image_emitters import imaged_emitters
 
     images = imaged_emitters(scene, sol.summary, depth, threshold) if spec is not None else None
+    from radiosity.daylight.sky_light import GRID_SKY_RAYS, Openings, scene_daylight
+
+    daylight = scene_daylight(scene)  # sky and sun: open gaps -> direct, panes -> caustic
+    openings = Openings(rays.engine, rays.tri_elem, rays.normals, rays.spec, rays.offset)
     out = []
     for grid in scene.grids:
         pts, normal, shape, index, axes = grid_points(grid, sol, scene.up, rays, scene.path)
@@ -262,17 +290,22 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
                 caustic += area_irradiance(pts, normals, samples, rays.engine, rays.offset,
                                            visibility=visibility) - direct
             caustic += images.light(pts, normals, rays.engine, rays.offset, rays.diagonal, visibility)
-        for src in sources:
-            h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=visibility)
-            if mirrors:
-                h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset,
-                                         visibility=visibility)
-            direct += h[:, None] * src.color
+        via = caustic_at_points(trace, pts, normals, rays.engine, rays.offset) if trace is not None else None
+        for i, src in enumerate(sources):
+            # straight: a pane shadows like any surface; its light is in the beams
+            direct += point_irradiance(src, pts, normals, rays.engine, rays.offset)[:, None] * src.color
+            if via is not None:
+                caustic += via[i][:, None] * src.color
+        if daylight is not None:
+            d_open, d_panes = daylight.irradiance(pts, normals, openings, sky_rays or max(n_rays, GRID_SKY_RAYS))
+            direct += d_open[:, None]
+            caustic += d_panes[:, None]  # the sky and the sun through panes (white)
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
                                    specular_threshold=threshold, imaged=images is not None)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
-                              indirect=indirect, caustic=caustic, shape=shape, index=index, axes=axes,
-                              dropped=int(shape[0] * shape[1] - len(pts))))
+                              indirect=indirect, shape=shape, index=index, axes=axes,
+                              dropped=int(shape[0] * shape[1] - len(pts)), caustic=caustic,
+                              unobstructed=daylight.unobstructed if scene.sky is not None else None))
     return out
 
 
@@ -287,6 +320,14 @@ def _specular_bounds(sol: Solution, settings) -> tuple[int, float]:
     fields = Settings.__dataclass_fields__
     return (int(solved.get("specular_depth", fields["specular_depth"].default)),
             float(solved.get("specular_threshold", fields["specular_threshold"].default)))
+
+
+def daylight_stats(df: np.ndarray) -> dict:
+    """DF_avg, DF_min, DF_max, DF_median (percent) of a grid's daylight factors (k,)."""
+    if len(df) == 0:
+        return {"DF_avg": 0.0, "DF_min": 0.0, "DF_max": 0.0, "DF_median": 0.0}
+    return {"DF_avg": float(df.mean()), "DF_min": float(df.min()), "DF_max": float(df.max()),
+            "DF_median": float(np.median(df))}
 
 
 def surface_stats(scene, sol: Solution) -> list:
@@ -309,11 +350,15 @@ def write_grid_csv(path: Path, g: GridResult) -> None:
     lines = ["x,y,z,illuminance,direct,indirect,caustic"]
     lines += [f"{p[0]:.6f},{p[1]:.6f},{p[2]:.6f},{e:.6g},{a:.6g},{b:.6g},{k:.6g}"
               for p, e, a, b, k in zip(g.points, d + c + i, d, i, c)]
+    df = g.daylight_factor
+    if df is not None:  # a [sky]: the daylight factor (percent) appended
+        lines = [lines[0] + ",daylight_factor"] + [f"{row},{v:.6g}" for row, v in zip(lines[1:], df)]
     atomic_write(path, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
 
 
-def write_heatmap(path: Path, g: GridResult) -> None:
-    """A heat map of the grid's illuminance with a colour bar in lux and the statistics."""
+def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -> None:
+    """A heat map of the grid's illuminance with a colour bar in lux and the statistics (with
+    ``daylight_factor``: of its daylight factor, percent)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -321,20 +366,25 @@ def write_heatmap(path: Path, g: GridResult) -> None:
 
     nu, nv = g.shape
     img = np.full(nu * nv, np.nan)
-    img[g.index] = g.illuminance
+    img[g.index] = g.daylight_factor if daylight_factor else g.illuminance
     img = img.reshape(nu, nv).T
     origin, u, v = g.axes
     lu, lv = np.linalg.norm(u), np.linalg.norm(v)
     st = g.stats()
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
     im = ax.imshow(img, origin="lower", extent=(0, lu, 0, lv), cmap="inferno", interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="Illuminance (lx)", shrink=0.85)
+    fig.colorbar(im, ax=ax, label="Daylight factor (%)" if daylight_factor else "Illuminance (lx)", shrink=0.85)
     ax.set_xlabel("u (m)")
     ax.set_ylabel("v (m)")
     ax.set_title(g.name)
-    fig.text(0.5, 0.01, f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
-             f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
-             f"{st['points']} points", ha="center", fontsize=8)
+    text = (f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
+            f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
+            f"{st['points']} points")
+    if daylight_factor:
+        ds = daylight_stats(g.daylight_factor)
+        text = (f"DF_avg {ds['DF_avg']:.2f} %   DF_min {ds['DF_min']:.2f} %   DF_median "
+                f"{ds['DF_median']:.2f} %   DF_max {ds['DF_max']:.2f} %   {st['points']} points")
+    fig.text(0.5, 0.01, text, ha="center", fontsize=8)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
@@ -355,7 +405,14 @@ def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | No
         st["indirect_avg"] = float((g.indirect @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["caustic_avg"] = float((g.caustic @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["dropped_points"] = g.dropped
+        if g.daylight_factor is not None:
+            st.update(daylight_stats(g.daylight_factor))
+            write_heatmap(out / "grids" / f"{g.name}_daylight_factor.png", g, daylight_factor=True)
         report["grids"][g.name] = st
+    if scene.sky is not None:
+        from radiosity.daylight.sky_light import scene_daylight
+
+        report["E_h_unobstructed"] = scene_daylight(scene).unobstructed
     report.update(extra or {})
     atomic_write(out / "report.json", lambda tmp: Path(tmp).write_text(json.dumps(report, indent=2)))
     return report

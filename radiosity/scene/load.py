@@ -17,6 +17,7 @@ from radiosity import tolerances
 from radiosity.errors import InputError
 from radiosity.scene.geometry import box_polygons, is_simple_polygon, polygon_normal_area
 from radiosity.scene.meshfiles import MeshFileError, read_mesh_file
+from radiosity.scene.photons import read_photons
 from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene, Surface, View
 
 
@@ -125,8 +126,9 @@ def _points(table: Table, name, value) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
-def load_scene(path) -> Scene:
-    """Read and validate a scene file. Raises `InputError` for every problem with the input."""
+def load_scene(path, *, require_light: bool = True) -> Scene:
+    """Read and validate a scene file. Raises `InputError` for every problem with the input.
+    require_light False: a scene lit only by daylight (`radiosity annual`) needs no luminaire."""
     path = Path(path)
     if not path.is_file():
         raise InputError(path, None, "scene file not found")
@@ -148,22 +150,38 @@ def load_scene(path) -> Scene:
     scale = LENGTH_UNITS[unit]
 
     materials = _read_materials(top)
-    surfaces = _read_surfaces(top, materials, scale, path.parent)
+    imported = {"lights": [], "spaces": []}
+    surfaces = _read_surfaces(top, materials, scale, path.parent, imported)
     if not surfaces:
         raise InputError(path, "surfaces", "the scene has no surfaces")
     luminaires = _read_luminaires(top, scale, path.parent)
+    luminaires += _imported_luminaires(path, imported["lights"], {l.name for l in luminaires})
     grids = _read_grids(top, scale)
+    if not grids and imported["spaces"]:
+        from radiosity.scene.exchange.ifc import space_grids
+
+        grids = space_grids(imported["spaces"])  # a work plane per IfcSpace, as designers expect
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
+    photons = read_photons(top, scale)
+    from radiosity.daylight.site import read_site
+    from radiosity.daylight.sky import read_sky
+    from radiosity.daylight.sun import read_sun
+
+    site = read_site(Table(path, "site", top.raw("site")), up / np.linalg.norm(up)) if top.has("site") else None
+    sun = read_sun(Table(path, "sun", top.raw("sun")), site) if top.has("sun") else None
+    sky = read_sky(Table(path, "sky", top.raw("sky")), site, up / np.linalg.norm(up),
+                   sun.direct_normal_illuminance if sun is not None else 0.0) if top.has("sky") else None
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
-    if not emitting and not luminaires:
-        raise InputError(path, "surfaces", "nothing emits light: no luminaires and no surface with an emitting material")
+    if require_light and not emitting and not luminaires and sky is None and sun is None:
+        raise InputError(path, "surfaces", "nothing emits light: no luminaires, no surface with an "
+                         "emitting material, no [sky] or [sun]")
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit, referenced_files=files)
+                 length_unit=unit, referenced_files=files, photons=photons, site=site, sky=sky, sun=sun)
 
 
 def _read_materials(top: Table) -> list:
@@ -202,16 +220,19 @@ def _material_id(t: Table, name: str, materials: list, key="material") -> int:
     return names.index(name)
 
 
-def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> list:
+def _read_surfaces(top: Table, materials: list, scale: float, folder: Path, imported: dict | None = None) -> list:
+    """The scene's surfaces; ``imported`` ({"lights": [], "spaces": []}) collects the lights and
+    the IfcSpaces of imported files (glTF, IFC)."""
+    imported = {"lights": [], "spaces": []} if imported is None else imported
     raw = top.raw("surfaces", [])
     if not isinstance(raw, list):
         raise top.error("surfaces", "expected an array of tables [[surfaces]]")
     surfaces = []
     for i, entry in enumerate(raw):
         t = Table(top.file, f"surfaces[{i}]", entry)
-        kinds = [k for k in ("mesh", "box", "polygon") if t.has(k)]
+        kinds = [k for k in ("mesh", "box", "polygon", "radiance", "ifc") if t.has(k)]
         if len(kinds) != 1:
-            raise t.error(None, "needs exactly one of mesh, box, polygon")
+            raise t.error(None, "needs exactly one of mesh, box, polygon, radiance, ifc")
         kind = kinds[0]
         label = t.string("name", f"{kind}-{i}")
         motion = t.vector("motion", default=[0.0, 0.0, 0.0]) * scale
@@ -222,10 +243,14 @@ def _read_surfaces(top: Table, materials: list, scale: float, folder: Path) -> l
             poly = _points(t, "polygon", t.raw("polygon")) * scale
             _check_polygon(t, "polygon", poly)
             polygons, ids = [poly], [mid]
+        elif kind == "mesh":
+            polygons, ids = _mesh_surface(t, materials, scale, folder, imported["lights"])
         else:
-            polygons, ids = _mesh_surface(t, materials, scale, folder)
+            from radiosity.scene.exchange.surfaces import imported_surface
+
+            polygons, ids = imported_surface(t, kind, materials, scale, folder, imported["spaces"])
         t.finish()
-        source = (folder / t.data["mesh"]).resolve() if kind == "mesh" else None
+        source = (folder / t.data[kind]).resolve() if kind in ("mesh", "radiance", "ifc") else None
         surfaces.append(Surface(index=i, kind=kind, label=label, polygons=polygons,
                                 material_ids=np.asarray(ids, dtype=np.int64), source=source,
                                 motion=motion))
@@ -261,7 +286,7 @@ def _check_polygon(t: Table, key: str, poly: np.ndarray):
         raise t.error(key, "polygon edges cross each other")
 
 
-def _mesh_surface(t: Table, materials, scale, folder: Path):
+def _mesh_surface(t: Table, materials, scale, folder: Path, lights: list | None = None):
     rel = t.string("mesh")
     file = (folder / rel).resolve()
     unit = t.string("length_unit", None, choices=list(LENGTH_UNITS))
@@ -279,12 +304,35 @@ def _mesh_surface(t: Table, materials, scale, folder: Path):
     except MeshFileError as exc:
         raise t.error("mesh", str(exc)) from None
     polygons, ids = [], []
-    names = [m.name for m in materials]
+    gltf = file.suffix.lower() in (".gltf", ".glb")
+    file_materials = None
+    use_lights = t.raw("lights", True)
+    if not isinstance(use_lights, bool):
+        raise t.error("lights", "expected true or false")
+    if gltf and lights is not None and use_lights:
+        from radiosity.scene.exchange.gltf import GltfError, gltf_lights
+
+        try:
+            lights.extend(gltf_lights(file, scale))
+        except GltfError as exc:
+            raise InputError(file, None, str(exc)) from None
     for part in parts:
+        names = [m.name for m in materials]
         if override is not None:
             mid = _material_id(t, override, materials)
         else:
             mname = rename.get(part.material or part.name, part.material or part.name)
+            if mname not in names and gltf:
+                from radiosity.scene.exchange.gltf import GltfError, gltf_materials
+                from radiosity.scene.exchange.surfaces import material_index
+
+                try:
+                    file_materials = gltf_materials(file) if file_materials is None else file_materials
+                except GltfError as exc:
+                    raise InputError(file, None, str(exc)) from None
+                if mname in file_materials:
+                    names.append(mname)
+                    material_index(file, mname, file_materials, materials)
             if mname not in names:
                 raise t.error("mesh", f"mesh material '{mname}' in '{rel}' is not defined in [materials] (set material = or materials = {{ {mname} = \"...\" }})")
             mid = names.index(mname)
@@ -318,6 +366,9 @@ def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
         photometry = t.string("photometry", None)
         if (intensity is None) == (photometry is None):
             raise t.error(None, "needs exactly one of photometry, intensity")
+        size = t.vector("luminous_size", n=2)  # [width, length] of the luminous opening
+        if size is not None and np.any(size <= 0):
+            raise t.error("luminous_size", "width and length must be positive")
         path = None
         if photometry is not None:
             path = (folder / photometry).resolve()
@@ -326,7 +377,26 @@ def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
         t.finish()
         out.append(Luminaire(name=name, position=position, aim=aim / np.linalg.norm(aim),
                              rotation=rotation, dimming=dimming, color=color,
-                             intensity=intensity, photometry=path))
+                             intensity=intensity, photometry=path,
+                             luminous_size=None if size is None else tuple(float(x) * scale for x in size)))
+    return out
+
+
+def _imported_luminaires(path: Path, lights: list, taken: set) -> list:
+    """Luminaires of the lights imported files bring (radiosity.scene.exchange.gltf.GltfLight);
+    a name already taken gets a numeric suffix."""
+    from radiosity.scene.exchange.gltf import spot_photometry
+
+    out = []
+    for light in lights:
+        name, k = light.name, 2
+        while name in taken:
+            name, k = f"{light.name}-{k}", k + 1
+        taken.add(name)
+        dist = spot_photometry(light, str(path)) if light.cone is not None else None
+        out.append(Luminaire(name=name, position=light.position, aim=light.aim, rotation=0.0,
+                             dimming=1.0, color=light.color, intensity=None if dist else light.intensity,
+                             photometry=None, distribution=dist))
     return out
 
 
@@ -352,9 +422,27 @@ def _read_grids(top: Table, scale: float) -> list:
             if np.linalg.norm(np.cross(u, v)) == 0:
                 raise t.error("v", "u and v must not be parallel")
             grid = Grid(name=name, spacing=spacing * scale, origin=origin, u=u, v=v)
+        grid = _grid_requirements(t, grid)
         t.finish()
         out.append(grid)
     return out
+
+
+def _grid_requirements(t: Table, grid: Grid) -> Grid:
+    """A grid's task requirements for the report: ``required = { E_m = lux, U_o = ratio }``
+    (EN 12464-1 maintained illuminance and uniformity) and ``UGR_L``."""
+    from dataclasses import replace
+
+    required = None
+    if t.has("required"):
+        r = Table(t.file, t.sub("required"), t.raw("required"))
+        required = {"E_m": r.number("E_m", None, minimum=0.0), "U_o": r.number("U_o", None, minimum=0.0, maximum=1.0)}
+        r.finish()
+        required = {k: v for k, v in required.items() if v is not None}
+        if not required:
+            raise t.error("required", "names neither E_m nor U_o")
+    ugr = t.number("UGR_L", None, minimum=0.0, maximum=40.0)
+    return replace(grid, required=required, ugr_limit=ugr)
 
 
 def _read_views(top: Table, scale: float, up: np.ndarray) -> list:

@@ -81,6 +81,8 @@ class Luminaire:
     color: np.ndarray  # (3,) multiplier per channel
     intensity: float | None  # cd, for a bare point source
     photometry: Path | None
+    distribution: object = None  # a candela table (Photometry) from an imported file (glTF spot)
+    luminous_size: tuple | None = None  # (width, length) metres: `luminous_size = [w, l]`
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,8 @@ class Grid:
     origin: np.ndarray | None = None  # (3,) metres
     u: np.ndarray | None = None  # (3,) metres
     v: np.ndarray | None = None  # (3,) metres
+    required: dict | None = None  # EN 12464-1 task requirement {"E_m": lux, "U_o": ratio}
+    ugr_limit: float | None = None  # `UGR_L`, the task's glare limit
 
 
 @dataclass(frozen=True)
