@@ -111,11 +111,11 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     # the light by way of mirrors and panes: the caustic polygons' exact element averages
     caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
     direct = direct + caustic  # the first shot: straight and by way of specular surfaces
-    emitters, emitter_info = _emitter_plan(scene, mesh, spec)
-    emit_direct = None
+    emitters, emitter_info = _emitter_plan(scene, mesh, spec, settings)
+    emit_direct = emit_caustic = None
     if emitters:
         with timer.stage("emitter_light"):
-            emit_direct, emitter_info["cached"] = _emitter_direct_cached(
+            emit_direct, emit_caustic, emitter_info["cached"] = _emitter_direct_cached(
                 mesh, emitters, ff.hidden, use_cache, cache_folder)
         say(f"emitter light: {len(emitters)} emitting polygons by shadow rays")
     daylight_info = None
@@ -147,6 +147,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 from radiosity.daylight.stage import first_shot
 
                 caustic = caustic + first_shot(scene, mesh, spec, ff.hidden)[1][:, None]
+            if emit_caustic is not None and refinement["elements_after"] != refinement["elements_before"]:
+                # the emitters' light by way of mirrors and panes on the refined elements
+                emit_caustic = _emitter_direct_cached(mesh, emitters, ff.hidden, use_cache, cache_folder)[1]
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -163,6 +166,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         rho_kept = np.minimum(rho_e + passed[:, None], 1.0)
     balance = energy_balance(mesh.elem_area, emit_e, rho_kept, H, B, rowsum, visible, direct=direct)
     direct = np.clip(direct - caustic, 0.0, None)  # Solution.direct: straight from the luminaires
+    if emit_caustic is not None:  # the emitters by way of mirrors and panes (in emit_direct, not direct)
+        caustic = caustic + emit_caustic
+        emitter_info["caustic_lm"] = float((emit_caustic @ LUMINOUS * mesh.elem_area * ~ff.hidden).sum())
     if trace is not None:
         beam_info["flux_lm"] = _caustic_flux(trace, sources)
     if sources:
@@ -294,36 +300,54 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, spec=None
     return out, cached
 
 
-def _emitter_plan(scene, mesh, spec):
-    """Whether the emitters' direct light is cast by shadow rays (radiosity.transport.emitting_surfaces): returns
-    (emitting polygons or [], the summary's "emitters" record)."""
+def _emitter_plan(scene, mesh, spec, settings):
+    """Whether the emitters' light is cast by shadow rays (radiosity.transport.emitting_surfaces),
+    by way of planar mirrors and panes too (image emitters, to ``specular_depth``): returns
+    (an `EmitterSet` or [], the summary's "emitters" record)."""
+    from radiosity.formfactors.mirrors import MAX_PLANAR_MIRRORS
     from radiosity.transport import emitting_surfaces as em
+    from radiosity.transport.specular import MIRROR, PANE
 
     if not any(np.any(np.asarray(m.emittance) > 0) for m in scene.materials):
         return [], {"method": "none", "reason": "no emitting surfaces"}
     if spec is not None:
-        return [], {"method": "form_factors",
-                          "reason": "mirrors or panes: the extended form factors carry the "
-                                    "emitters' light, by way of them too"}
+        planes = {k: len(np.unique(mesh.patch_polygon[spec.kind == k])) for k in (MIRROR, PANE)}
+        if planes[MIRROR] + planes[PANE] > MAX_PLANAR_MIRRORS:
+            return [], {"method": "form_factors",
+                        "reason": f"{planes[MIRROR]} mirror and {planes[PANE]} pane polygons is over "
+                                  f"{MAX_PLANAR_MIRRORS} (a curved mirror's facets): the extended form "
+                                  f"factors carry the emitters' light by way of them"}
     polygons = em.emitting_polygons(scene)
     if not em.all_small(polygons, float(mesh.elem_area.sum())):
         return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"an emitting polygon covers more than "
                                     f"{100 * em.SMALL_EMITTER_FRACTION:g} % of the scene's area: "
                                     f"the hemicube resolves it"}
-    rays = em.ray_count(mesh, polygons)
+    emitters = em.emitter_set(scene, polygons, settings.specular_depth, settings.specular_threshold, spec)
+    if emitters is None:
+        from radiosity.transport.image_emitters import MAX_IMAGE_CHAINS
+
+        return [], {"method": "form_factors", "polygons": len(polygons),
+                    "reason": f"more than {MAX_IMAGE_CHAINS} image chains through the mirrors and panes "
+                              f"to specular_depth {settings.specular_depth}: the extended form factors "
+                              f"carry the emitters' light by way of them"}
+    rays = em.ray_count(mesh, emitters)
     if rays > em.RAY_BUDGET:
         return [], {"method": "form_factors", "polygons": len(polygons),
                           "reason": f"{rays} shadow rays is over the budget of {em.RAY_BUDGET}"}
-    return polygons, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
+    return emitters, {"method": "shadow_rays", "polygons": len(polygons), "rays": rays,
                       "points_per_element": em.POINTS_PER_SIDE ** 2,
-                      "samples_per_polygon": em.VISIBILITY_SAMPLES}
+                      "samples_per_polygon": em.VISIBILITY_SAMPLES,
+                      "reflectors": len(emitters.reflectors), "image_chains": len(emitters.chains),
+                      "through_panes": emitters.panes}
 
 
 def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder):
-    """(ne, 3) lux from `radiosity.transport.emitting_surfaces.emitter_direct`, cached by mesh and emitters."""
+    """(total (ne, 3) lux, caustic (ne, 3) lux, cached) from
+    `radiosity.transport.emitting_surfaces.emitter_light`, cached by mesh, emitters and optics."""
     import hashlib
 
+    from radiosity import tolerances
     from radiosity.transport import emitting_surfaces as em
 
     h = hashlib.sha256(f"emitters-v{ff_cache.CACHE_VERSION}:{ff_cache.mesh_digest(mesh)}:{em.POINTS_PER_SIDE}:"
@@ -332,17 +356,34 @@ def _emitter_direct_cached(mesh, emitters, hidden, use_cache, cache_folder):
     for e in emitters:
         for a in (e.outline, e.emittance, e.points):
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    spec = getattr(emitters, "spec", None)
+    if spec is not None:
+        h.update(repr([(c.emitter, c.path) for c in emitters.chains]).encode())
+        h.update(repr([(r.outline.tolist(), r.normal.tolist(), r.specular, r.ior, r.transmittance)
+                       for r in emitters.reflectors]).encode())
+        h.update(np.concatenate([spec.kind, spec.ior, spec.transmittance, spec.specular]).tobytes())
     key = h.hexdigest()
     if use_cache:
         arr = ff_cache.load_array(key, cache_folder)
-        if arr is not None and arr.shape == (mesh.n_elements, 3):
-            return arr, True
+        if arr is not None and arr.shape == (mesh.n_elements, 6):
+            return arr[:, :3], arr[:, 3:], True
     from raytrace.intersect import Intersector
 
-    out = em.emitter_direct(mesh, emitters, Intersector(mesh.patch_triangles()[0]), hidden)
+    triangles, tri_patch = mesh.patch_triangles()
+    engine = Intersector(triangles)
+    visibility, skip = None, None
+    if getattr(emitters, "panes", False):
+        from functools import partial
+
+        from radiosity.transport.specular import PANE, transmission
+
+        visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, spec,
+                             offset=tolerances.SURFACE_OFFSET * mesh.diagonal)
+        skip = spec.kind[mesh.elem_patch] == PANE
+    total, caustic = em.emitter_light(mesh, emitters, engine, hidden, visibility=visibility, skip=skip)
     if use_cache:
-        ff_cache.store_array(key, out, cache_folder)
-    return out, False
+        ff_cache.store_array(key, np.concatenate([total, caustic], axis=1), cache_folder)
+    return total, caustic, False
 
 
 def _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct=None):
