@@ -397,6 +397,7 @@ SOLVE_KEYS = {
     "tolerance": float, "backend": str, "rays": int, "method": str, "max_sweeps": int,
     "specular_depth": int, "specular_threshold": float, "subdivision_threshold": float,
     "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
+    "map_texel": float,  # illumination maps' texel size (length unit)
 }
 
 

@@ -4,12 +4,12 @@ A preset sizes the mesh relative to the scene (a target count of patches over th
 area, capped by an absolute size), so a 0.55 m Cornell box and a 6 m office both get a sensible
 mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the scene's unit.
 
-| preset    | patches (target) | max patch | elements/patch | hemicube | rays/element | tolerance |
-|-----------|------------------|-----------|----------------|----------|--------------|-----------|
-| draft     | 150              | 1.0 m2    | 1              | 64       | 256          | 1e-3      |
-| balanced  | 600              | 0.25 m2   | 4              | 128      | 1024         | 1e-4      |
-| fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      |
-| reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      |
+| preset    | patches (target) | max patch | elements/patch | hemicube | rays/element | tolerance | map texel |
+|-----------|------------------|-----------|----------------|----------|--------------|-----------|-----------|
+| draft     | 150              | 1.0 m2    | 1              | 64       | 256          | 1e-3      | 5 cm      |
+| balanced  | 600              | 0.25 m2   | 4              | 128      | 1024         | 1e-4      | 2 cm      |
+| fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      | 1 cm      |
+| reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      | 0.5 cm    |
 
 ``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
@@ -24,11 +24,14 @@ from dataclasses import dataclass, replace
 from radiosity.errors import InputError
 
 PRESETS = {
-    "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3),
-    "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4),
+    "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3,
+                  map_texel=0.05),
+    "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4,
+                     map_texel=0.02),
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
-                 subdivision_threshold=0.15),
-    "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6),
+                 subdivision_threshold=0.15, map_texel=0.01),
+    "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6,
+                      map_texel=0.005),
 }
 BACKENDS = ("auto", "hemicube", "raycast")
 METHODS = ("gauss-seidel", "jacobi", "gmres")
@@ -48,6 +51,8 @@ class Settings:
         more than this (relative) from the mean of their neighbours; 0 = off
     min_element_area : m2, no element is split below this; max_elements : the element budget
     max_subdivision_depth : splits of one element at most
+    map_texel : m, texel size of the illumination maps (light by way of glass solids and faceted
+        mirrors, `radiosity.transport.illumination_maps`): 5, 2, 1, 0.5 cm by preset
     backend : "auto" | "hemicube" | "raycast"
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
     """
@@ -67,6 +72,7 @@ class Settings:
     min_element_area: float = 0.0
     max_elements: int = 0
     max_subdivision_depth: int = 3
+    map_texel: float = 0.02
 
     def formfactor_key(self) -> dict:
         """The settings that change form factors (for the cache key)."""
@@ -86,12 +92,14 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
     patch = min(p["cap"], total_area / p["patches"])
     s = Settings(preset=name, max_patch_area=patch, max_element_area=patch / p["elements_per_patch"],
                  hemicube=p["hemicube"], rays=p["rays"], tolerance=p["tolerance"],
-                 subdivision_threshold=p.get("subdivision_threshold", 0.0))
+                 subdivision_threshold=p.get("subdivision_threshold", 0.0), map_texel=p["map_texel"])
     area_scale = unit_scale**2
     explicit = {}
     for key in ("max_patch_area", "max_element_area", "min_element_area"):
         if key in solve:
             explicit[key] = solve[key] * area_scale
+    if "map_texel" in solve:
+        explicit["map_texel"] = solve["map_texel"] * unit_scale
     if "max_patch_area" in explicit and "max_element_area" not in explicit:
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
     for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",

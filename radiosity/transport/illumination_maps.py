@@ -1,0 +1,480 @@
+"""Illumination maps (Arvo 1986): the luminaires' light by way of glass solids and faceted mirrors.
+
+Which objects (`map_objects`): a *glass solid* is a ``[[surfaces]]`` entry that closes a solid
+(a box, a closed mesh: `radiosity.results.render.closed_surfaces`) with a transmitting material
+(it refracts with ``ior``, Fresnel at each face, total internal reflection inside); a *faceted
+mirror* is an entry whose mirror polygons lie in at least ``MIN_FACET_PLANES`` distinct planes.
+Single planar mirrors and panes stay with the image sources (`radiosity.transport.luminaires`):
+those are exact there. The map objects' facets are taken out of the image sources
+(`image_mirrors`) and the glass solids block the straight shadow rays (`opaque_patches`), so no
+light is counted twice.
+
+Rays (`raytrace.light_tracing`) leave each luminaire toward each object only, stratified over the
+cone that holds the object's bounding sphere (directions in the cone of an earlier object are
+left to that one); each carries I(direction) x solid angle / rays lm. At the first diffuse
+surface a ray's flux is splatted bilinearly into that polygon's *illumination map*: a lattice of
+nodes ``[solve] map_texel`` apart in the polygon's plane (`PlaneMap`). A node's irradiance is its
+flux over its area, the integral of its bilinear tent over the polygon (sampled on the polygon's
+elements), so a uniform irradiance is reproduced exactly and the map conserves the flux. An
+element takes the map's mean over its area (the same samples), which is the first-shot light the
+solve reflects; it is also the element's `Solution.caustic`.
+
+A sensor grid is a receiving rectangle with a map of its own, taking the rays that cross it from
+its front (`grid_caustic`): a work plane in the air under a glass ball gets its caustic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numpy as np
+
+from radiosity import tolerances
+from raytrace.optics.colour import LUMINOUS
+
+#: a mirror surface whose polygons lie in at least this many planes is a faceted mirror (maps);
+#: with fewer it is planar mirrors (image sources and beams)
+MIN_FACET_PLANES = 4
+#: rays per luminaire and object: this many per texel of the object's surface area, within
+#: [MIN_RAYS, MAX_RAYS] (a cone of directions costs what its object can light, not the sphere)
+RAYS_PER_TEXEL = 64
+MIN_RAYS = 1 << 17
+MAX_RAYS = 1 << 21
+#: element sample points per texel side for the node areas and element means
+SAMPLES_PER_TEXEL = 2
+#: at most this many sample points per element side
+MAX_SAMPLES_PER_SIDE = 48
+#: seed of the ray stream (the solve and the grids trace the same rays)
+SEED = 1986
+
+
+@dataclass
+class MapObject:
+    """One object the rays are aimed at: the [[surfaces]] entry, its kind, bounding sphere
+    (centre (3,) m, radius m), surface area m2 and, for glass, whether its polygons face inward."""
+
+    surface: int
+    kind: str  # "glass" | "facets"
+    centre: np.ndarray
+    radius: float
+    area: float
+    inward: bool = False
+
+
+def _planes(polys) -> int:
+    from radiosity.scene.geometry import polygon_normal_area
+
+    keys = set()
+    scale = max(float(np.ptp(np.concatenate(polys), axis=0).max()), 1e-300)
+    for p in polys:
+        n, _ = polygon_normal_area(p)
+        keys.add(tuple(np.round(np.append(n, (p[0] @ n) / scale), 6)))
+    return len(keys)
+
+
+def _signed_volume(polys) -> float:
+    from radiosity.scene.geometry import triangulate_polygon
+
+    vol = 0.0
+    for p in polys:
+        for tri in triangulate_polygon(np.asarray(p, float)):
+            vol += float(np.dot(tri[0], np.cross(tri[1], tri[2]))) / 6.0
+    return vol
+
+
+def map_objects(scene) -> list:
+    """The scene's glass solids and faceted mirrors (see the module doc), as `MapObject`s."""
+    from radiosity.results.render import closed_surfaces
+    from radiosity.scene.geometry import polygon_normal_area
+    from radiosity.transport.specular import MIRROR, PANE, material_kinds
+
+    kind = material_kinds(scene.materials)[0]
+    closed = closed_surfaces(scene)
+    out = []
+    for i, s in enumerate(scene.surfaces):
+        kinds = kind[np.asarray(s.material_ids, dtype=np.int64)]
+        polys = [np.asarray(p, float) for p in s.polygons]
+        if not polys:
+            continue
+        what = None
+        if closed[i] and np.any(kinds == PANE):
+            what = "glass"
+        else:
+            mirror = [p for p, k in zip(polys, kinds) if k == MIRROR]
+            if mirror and _planes(mirror) >= MIN_FACET_PLANES:
+                what = "facets"
+        if what is None:
+            continue
+        pts = np.concatenate(polys)
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        radius = float(np.linalg.norm(pts - centre, axis=1).max())
+        area = float(sum(polygon_normal_area(p)[1] for p in polys))
+        out.append(MapObject(surface=i, kind=what, centre=centre, radius=radius, area=area,
+                             inward=what == "glass" and _signed_volume(polys) < 0))
+    return out
+
+
+def image_mirrors(scene, objects) -> list:
+    """`radiosity.transport.luminaires.scene_mirrors` without the faceted mirrors' facets (their
+    light is the maps')."""
+    from dataclasses import replace
+
+    from radiosity.transport.luminaires import scene_mirrors
+
+    owned = {o.surface for o in objects if o.kind == "facets"}
+    if not owned:
+        return scene_mirrors(scene)
+    return scene_mirrors(replace(scene, surfaces=[s for s in scene.surfaces if s.index not in owned]))
+
+
+def opaque_patches(patch_surface, objects) -> np.ndarray:
+    """(np,) bool: the patches of glass solids, which straight shadow rays may not pass (their
+    light is refracted, and the maps carry it)."""
+    glass = [o.surface for o in objects if o.kind == "glass"]
+    return np.isin(patch_surface, glass)
+
+
+def triangle_optics(materials, tri_material, tri_surface, objects):
+    """`raytrace.light_tracing.Optics` of triangles with material (nt,) and surface (nt,) ids:
+    mirrors (under the material rule) and transmitting materials are specular; a glass solid's
+    faces refract, other transmitting triangles are panes."""
+    from raytrace.light_tracing import Optics
+    from radiosity.transport.specular import MIRROR, PANE, material_kinds
+
+    kind = material_kinds(materials)[0][tri_material]
+    spec_m = np.array([m.specular for m in materials], dtype=np.float64)
+    trans_m = np.array([m.transmittance for m in materials], dtype=np.float64)
+    glass = np.isin(tri_surface, [o.surface for o in objects if o.kind == "glass"])
+    inward = np.isin(tri_surface, [o.surface for o in objects if o.kind == "glass" and o.inward])
+    mirror = np.where((kind == MIRROR)[:, None] | (kind == PANE)[:, None], spec_m[tri_material], 0.0)
+    return Optics(specular=(kind == MIRROR) | (kind == PANE),
+                  target=np.isin(tri_surface, [o.surface for o in objects]),
+                  normal=None, flip=inward, mirror=mirror,
+                  transmittance=np.where((kind == PANE)[:, None], trans_m[tri_material], 0.0),
+                  ior=np.array([m.ior for m in materials], dtype=np.float64)[tri_material],
+                  thin=(kind == PANE) & ~glass)
+
+
+def with_normals(optics, triangles):
+    """The optics with the right-hand unit normals of ``triangles`` (nt, 3, 3)."""
+    from dataclasses import replace
+
+    n = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    return replace(optics, normal=n)
+
+
+def ray_count(obj: MapObject, texel: float) -> int:
+    """Rays per luminaire toward ``obj`` (see RAYS_PER_TEXEL)."""
+    return int(np.clip(RAYS_PER_TEXEL * obj.area / texel**2, MIN_RAYS, MAX_RAYS))
+
+
+def trace_sources(engine, optics, objects, sources, texel: float, *, max_events: int,
+                  offset: float, seed: int = SEED):
+    """Light paths of every luminaire toward every object (`raytrace.light_tracing.trace_light`),
+    flux in lm per channel (the source's dimming and colour included). Returns LightPaths."""
+    from raytrace.light_tracing import LightPaths, cone_rays, sphere_cone, trace_light
+
+    rng = np.random.default_rng(seed)
+    parts = []
+    for src in sources:
+        cones = []
+        for obj in objects:
+            axis, cos_max = sphere_cone(src.position, obj.centre, obj.radius)
+            d, omega = cone_rays(axis, cos_max, ray_count(obj, texel), rng)
+            n = len(d)
+            for a, c in cones:  # the directions an earlier cone took are that object's
+                d = d[d @ a < c]
+            cones.append((axis, cos_max))
+            if len(d) == 0:
+                continue
+            flux = (src.candela(d) * omega / n)[:, None] * np.asarray(src.color, float)[None, :]
+            o = np.broadcast_to(np.asarray(src.position, float), d.shape).copy()
+            parts.append(trace_light(engine, optics, o, d, flux, max_events=max_events,
+                                     offset=offset, rng=rng))
+    return LightPaths.merge(parts)
+
+
+@dataclass
+class PlaneMap:
+    """An illumination map over a planar receiver: nodes ``origin + i su u + j sv v``.
+
+    origin (3,) m; u, v (3,) unit axes in the plane; normal (3,) unit (the receiving side);
+    step (su, sv) m; shape (nu, nv) nodes; flux (nu, nv, 3) lm splatted; area (nu, nv) m2, the
+    integral of each node's bilinear tent over the receiver.
+    """
+
+    origin: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    normal: np.ndarray
+    step: tuple
+    shape: tuple
+    flux: np.ndarray = None
+    area: np.ndarray = None
+
+    def __post_init__(self):
+        if self.flux is None:
+            self.flux = np.zeros(self.shape + (3,))
+        if self.area is None:
+            self.area = np.zeros(self.shape)
+
+    def weights(self, points):
+        """Bilinear weights of points (m, 3): (flat node indices (m, 4) int64, weights (m, 4))."""
+        rel = np.asarray(points, float) - self.origin
+        nu, nv = self.shape
+        x = np.clip(rel @ self.u / self.step[0], 0.0, nu - 1.0)
+        y = np.clip(rel @ self.v / self.step[1], 0.0, nv - 1.0)
+        i0 = np.minimum(np.floor(x).astype(np.int64), max(nu - 2, 0))
+        j0 = np.minimum(np.floor(y).astype(np.int64), max(nv - 2, 0))
+        fx, fy = x - i0, y - j0
+        i1, j1 = np.minimum(i0 + 1, nu - 1), np.minimum(j0 + 1, nv - 1)
+        idx = np.stack([i0 * nv + j0, i1 * nv + j0, i0 * nv + j1, i1 * nv + j1], axis=1)
+        w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=1)
+        return idx, w
+
+    def splat(self, points, flux) -> None:
+        """Add flux (m, 3) lm at points (m, 3) m into the nodes."""
+        idx, w = self.weights(points)
+        flat = self.flux.reshape(-1, 3)
+        for c in range(3):
+            np.add.at(flat[:, c], idx.ravel(), (w * np.asarray(flux)[:, c:c + 1]).ravel())
+
+    def add_area(self, points, areas) -> None:
+        """Add sample points (m, 3) of areas (m,) m2 into the node areas."""
+        idx, w = self.weights(points)
+        np.add.at(self.area.reshape(-1), idx.ravel(), (w * np.asarray(areas)[:, None]).ravel())
+
+    @property
+    def irradiance(self) -> np.ndarray:
+        """(nu, nv, 3) lux at the nodes (0 where a node has no area)."""
+        a = self.area[..., None]
+        return np.where(a > 0, self.flux / np.where(a > 0, a, 1.0), 0.0)
+
+    @property
+    def unplaced(self) -> np.ndarray:
+        """(3,) lm splatted on nodes without area (not carried to any element)."""
+        return self.flux[self.area <= 0].sum(axis=0)
+
+    def sample(self, points) -> np.ndarray:
+        """(m, 3) lux, the bilinear interpolation of the node irradiance at points (m, 3)."""
+        idx, w = self.weights(points)
+        e = self.irradiance.reshape(-1, 3)
+        return np.einsum("mk,mkc->mc", w, e[idx])
+
+    def node_points(self) -> np.ndarray:
+        """(nu * nv, 3) m, the node positions (row-major, as the flat indices)."""
+        nu, nv = self.shape
+        i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+        return (self.origin + (i.ravel() * self.step[0])[:, None] * self.u
+                + (j.ravel() * self.step[1])[:, None] * self.v)
+
+
+def _plane_map(points, normal, texel: float) -> PlaneMap:
+    """A map whose node lattice covers points (m, 3) lying in the plane of ``normal``."""
+    from raytrace.optics.frame import frame_from_normal
+
+    t, b = frame_from_normal(np.asarray(normal, float)[None])
+    u, v = t[0], b[0]
+    cu, cv = points @ u, points @ v
+    lo_u, lo_v = cu.min(), cv.min()
+    nu = max(2, int(math.ceil((cu.max() - lo_u) / texel - 1e-9)) + 1)
+    nv = max(2, int(math.ceil((cv.max() - lo_v) / texel - 1e-9)) + 1)
+    origin = lo_u * u + lo_v * v + float(points[0] @ normal) * np.asarray(normal, float)
+    return PlaneMap(origin=origin, u=u, v=v, normal=np.asarray(normal, float),
+                    step=(texel, texel), shape=(nu, nv))
+
+
+def _element_samples(mesh, elems, texel: float):
+    """Sample points of elements (indices): (points (m, 3), area (m,) m2, element (m,))."""
+    from radiosity.transport.luminaires import element_points
+
+    side = int(np.clip(math.ceil(SAMPLES_PER_TEXEL * math.sqrt(mesh.elem_area[elems].max()) / texel),
+                       1, MAX_SAMPLES_PER_SIDE))
+    pts, k = element_points(SimpleNamespace(vertices=mesh.vertices, elem_corners=mesh.elem_corners[elems]), side)
+    return pts, np.repeat(mesh.elem_area[elems] / k, k), np.repeat(elems, k)
+
+
+@dataclass
+class IlluminationMaps:
+    """The maps of a solve: {polygon index: PlaneMap} and the texel size (m)."""
+
+    texel: float
+    maps: dict = field(default_factory=dict)
+
+    def element_irradiance(self, mesh) -> np.ndarray:
+        """(ne, 3) lux, each element's mean of its polygon's map (0 off the maps)."""
+        out = np.zeros((mesh.n_elements, 3))
+        poly = mesh.patch_polygon[mesh.elem_patch]
+        for p, m in self.maps.items():
+            elems = np.flatnonzero(poly == p)
+            if len(elems) == 0:
+                continue
+            pts, a, e = _element_samples(mesh, elems, self.texel)
+            acc = np.zeros((mesh.n_elements, 3))
+            np.add.at(acc, e, m.sample(pts) * a[:, None])
+            out[elems] = acc[elems] / mesh.elem_area[elems, None]
+        return out
+
+    def total_flux(self) -> np.ndarray:
+        """(3,) lm splatted into the maps."""
+        return sum((m.flux.reshape(-1, 3).sum(axis=0) for m in self.maps.values()), np.zeros(3))
+
+    def arrays(self) -> dict:
+        """The maps as plain arrays (for an npz): per map k, ``k_origin``, ``k_axes`` (3, 3: u, v,
+        normal), ``k_step``, ``k_irradiance`` (nu, nv, 3) lux; ``polygons`` and ``texel``."""
+        out = {"texel": np.array(self.texel), "polygons": np.array(sorted(self.maps), dtype=np.int64)}
+        for p, m in self.maps.items():
+            out[f"{p}_origin"] = m.origin
+            out[f"{p}_axes"] = np.stack([m.u, m.v, m.normal])
+            out[f"{p}_step"] = np.array(m.step)
+            out[f"{p}_irradiance"] = m.irradiance
+        return out
+
+
+def polygon_maps(mesh, tri_patch, paths, texel: float) -> IlluminationMaps:
+    """Splat the diffuse hits of ``paths`` (triangles of ``mesh.patch_triangles()``, whose patch
+    is ``tri_patch``) into one map per receiving polygon; node areas from the polygon's elements."""
+    out = IlluminationMaps(texel=texel)
+    if len(paths.triangle) == 0:
+        return out
+    patch = tri_patch[paths.triangle]
+    poly = mesh.patch_polygon[patch]
+    elem_poly = mesh.patch_polygon[mesh.elem_patch]
+    for p in np.unique(poly):
+        sel = poly == p
+        elems = np.flatnonzero(elem_poly == p)
+        normal = mesh.patch_normal[patch[sel][0]]
+        corners = mesh.elem_corners[elems]
+        verts = mesh.vertices[corners[corners >= 0]]
+        m = _plane_map(verts, normal, texel)
+        pts, a, _ = _element_samples(mesh, elems, texel)
+        m.add_area(pts, a)
+        m.splat(paths.points[sel], paths.flux[sel])
+        out.maps[int(p)] = m
+    return out
+
+
+@dataclass
+class MapsResult:
+    """What the pipeline's stage returns: element irradiance (ne, 3) lux, the maps, the summary
+    record (rays, caustic flux lm, ...)."""
+
+    irradiance: np.ndarray
+    maps: IlluminationMaps
+    record: dict
+
+
+def scene_triangles(scene):
+    """The scene's polygons as triangles: ((nt, 3, 3) m, material (nt,), surface (nt,) int64)."""
+    from radiosity.scene.geometry import triangulate_polygon
+
+    tris, mat, surf = [], [], []
+    for s in scene.surfaces:
+        for poly, mid in zip(s.polygons, s.material_ids):
+            t = triangulate_polygon(np.asarray(poly, float))
+            tris.append(t)
+            mat += [int(mid)] * len(t)
+            surf += [s.index] * len(t)
+    return np.concatenate(tris), np.array(mat, dtype=np.int64), np.array(surf, dtype=np.int64)
+
+
+def trace_scene(scene, triangles, tri_material, tri_surface, objects, sources, settings):
+    """The light paths of the luminaires ``sources`` by way of ``objects`` through the scene's
+    triangles (nt, 3, 3) m with their material and surface ids (nt,). Returns
+    (LightPaths, the Intersector over the triangles)."""
+    from raytrace.intersect import Intersector
+
+    engine = Intersector(triangles)
+    optics = with_normals(triangle_optics(scene.materials, tri_material, tri_surface, objects), triangles)
+    diag = float(np.linalg.norm(np.ptp(triangles.reshape(-1, 3), axis=0)))
+    paths = trace_sources(engine, optics, objects, sources, settings.map_texel,
+                          max_events=2 * settings.specular_depth,
+                          offset=tolerances.SURFACE_OFFSET * diag)
+    return paths, engine
+
+
+def first_shot(scene, mesh, sources, settings, objects=None) -> MapsResult | None:
+    """The maps' first-shot light on ``mesh``'s elements; None where the scene has no glass
+    solid or faceted mirror (or no luminaire). The rays are traced through the mesh's patches
+    (``specular_depth`` passes through a solid: twice as many specular events)."""
+    objects = map_objects(scene) if objects is None else objects
+    if not objects or not sources:
+        return None
+    triangles, tri_patch = mesh.patch_triangles()
+    paths, _ = trace_scene(scene, triangles, mesh.patch_material[tri_patch],
+                           mesh.patch_surface[tri_patch], objects, sources, settings)
+    texel = settings.map_texel
+    maps = polygon_maps(mesh, tri_patch, paths, texel)
+    H = maps.element_irradiance(mesh)
+    record = {"rays": int(paths.rays), "objects": [{"surface": scene.surfaces[o.surface].label,
+                                                    "kind": o.kind} for o in objects],
+              "texel_m": texel, "maps": len(maps.maps),
+              "aimed_lm": float(paths.aimed_flux @ LUMINOUS),
+              "caustic_lm": float(paths.flux.sum(axis=0) @ LUMINOUS),
+              "elements_lm": float((H @ LUMINOUS) @ mesh.elem_area),
+              "unplaced_lm": float(sum((m.unplaced for m in maps.maps.values()), np.zeros(3)) @ LUMINOUS),
+              "dropped_lm": float(paths.lost_flux @ LUMINOUS)}
+    return MapsResult(irradiance=H, maps=maps, record=record)
+
+
+def skip_reason(scene) -> str:
+    """Why the stage does not run (the summary's "skipped" entry)."""
+    if not scene.luminaires:
+        return "no luminaires in the scene"
+    return (f"no glass solid (a closed surface with a transmitting material) or faceted mirror "
+            f"(mirror polygons in {MIN_FACET_PLANES} or more planes) in the scene")
+
+
+def grid_map(origin, u, v, texel: float) -> PlaneMap:
+    """A map over the rectangle origin + [0, 1] u + [0, 1] v, nodes on its corners, node areas
+    the tents' exact integrals over it (quarter cells at corners, half along edges)."""
+    lu, lv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+    nu, nv = max(2, int(math.ceil(lu / texel)) + 1), max(2, int(math.ceil(lv / texel)) + 1)
+    su, sv = lu / (nu - 1), lv / (nv - 1)
+    n = np.cross(u, v)
+    m = PlaneMap(origin=np.asarray(origin, float), u=np.asarray(u, float) / lu,
+                 v=np.asarray(v, float) / lv, normal=n / np.linalg.norm(n), step=(su, sv),
+                 shape=(nu, nv))
+    wu = np.full(nu, su)
+    wu[[0, -1]] *= 0.5
+    wv = np.full(nv, sv)
+    wv[[0, -1]] *= 0.5
+    m.area = np.outer(wu, wv)
+    return m
+
+
+def splat_crossings(m: PlaneMap, paths, extent) -> None:
+    """Splat into ``m`` the flux of the path segments crossing its rectangle (lengths ``extent``
+    (lu, lv) m along its axes) from the front (against its normal)."""
+    o, d, L = paths.seg_origin, paths.seg_dir, paths.seg_length
+    dn = d @ m.normal
+    front = dn < 0
+    t = np.where(front, ((m.origin - o) @ m.normal) / np.where(front, dn, -1.0), -1.0)
+    hit = front & (t > 0) & (t < L)
+    x = o[hit] + t[hit, None] * d[hit]
+    rel = x - m.origin
+    a, b = rel @ m.u, rel @ m.v
+    inside = (a >= 0) & (a <= extent[0]) & (b >= 0) & (b <= extent[1])
+    m.splat(x[inside], paths.seg_flux[hit][inside])
+
+
+def grid_caustic(scene, grids: list, settings) -> list:
+    """(k, 3) lux per grid (``grids``: (points (k, 3), axes (origin, u, v)) of each): the maps'
+    light crossing each grid's rectangle from its front, traced through the scene's polygons
+    with the solve's rays (same seed); zeros where the scene has no map objects."""
+    objects = map_objects(scene)
+    if not objects or not scene.luminaires:
+        return [np.zeros((len(p), 3)) for p, _ in grids]
+    from radiosity.transport.luminaires import make_sources
+
+    tris, mat, surf = scene_triangles(scene)
+    paths, _ = trace_scene(scene, tris, mat, surf, objects, make_sources(scene), settings)
+    out = []
+    for pts, (origin, u, v) in grids:
+        m = grid_map(origin, u, v, settings.map_texel)
+        splat_crossings(m, paths, (float(np.linalg.norm(u)), float(np.linalg.norm(v))))
+        out.append(m.sample(pts) if len(pts) else np.zeros((0, 3)))
+    return out
