@@ -90,18 +90,32 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     rho_m = np.array([effective_reflectance(m.reflectance, m.specular, m.roughness, m.transmittance) for m in mats])
     emit_m = np.array([m.emittance for m in mats])
     direct = np.zeros((mesh.n_elements, 3))
+    caustic = np.zeros(mesh.n_elements)  # lux by way of specular surfaces only: each method adds
     sources = []
     direct_cached = []
+    from radiosity.transport import illumination_maps as imaps
+
+    map_objects = imaps.map_objects(scene) if scene.luminaires and spec is not None else []
+    maps = None
     if scene.luminaires:
-        from radiosity.transport.luminaires import make_sources, scene_mirrors
+        from radiosity.transport.luminaires import make_sources
 
         with timer.stage("direct_light"):
             sources = make_sources(scene, dim=dim)
-            per_source, direct_cached = _direct_per_source(mesh, sources, ff.hidden, use_cache,
-                                                           cache_folder, scene_mirrors(scene), spec)
+            # the maps' objects: faceted mirrors are no image sources, glass solids block shadow rays
+            per_source, direct_cached = _direct_per_source(
+                mesh, sources, ff.hidden, use_cache, cache_folder,
+                imaps.image_mirrors(scene, map_objects), spec,
+                opaque=imaps.opaque_patches(mesh.patch_surface, map_objects))
             for src, h in zip(sources, per_source):
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
+    if map_objects:
+        with timer.stage("illumination_maps"):
+            maps = imaps.first_shot(scene, mesh, sources, settings, map_objects)
+            direct += maps.irradiance  # first-shot light the solve reflects
+            caustic += maps.irradiance @ LUMINOUS
+        say(f"illumination maps: {maps.record['rays']} rays, {maps.record['caustic_lm']:.1f} lm")
     emitters, emitter_info = _emitter_plan(scene, mesh, spec)
     emit_direct = None
     if emitters:
@@ -120,9 +134,12 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             state = Refinement(mesh=mesh, ff=ff, direct=direct, emit_direct=emit_direct,
                                result=result, H=H, B=B)
             refinement = state.run(settings, _RefinementPasses(
-                scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client), say)
+                scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client,
+                maps=maps, map_objects=map_objects), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
+            if maps is not None:  # the refined elements' means of the same maps
+                caustic = maps.maps.element_irradiance(mesh) @ LUMINOUS
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
@@ -165,27 +182,45 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         "stages": {"ran": ["meshing", "form_factors"] + (["specular_transfer"] if spec is not None else [])
                    + (["wallace_passes"] if "mirror_passes" in ff.stats else [])
                    + (["direct_light"] if sources else [])
+                   + (["illumination_maps"] if maps is not None else [])
                    + (["emitter_light"] if emitters else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
-                   "skipped": _skipped(scene, emitter_info)},
+                   "skipped": {**_skipped(scene, emitter_info),
+                               **({} if maps is not None else {"illumination_maps": imaps.skip_reason(scene)})}},
         "timings": timer.stages,
     }
+    if maps is not None:
+        summary["illumination_maps"] = maps.record
     return Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
                     irradiance=H, direct=direct, reflectance=rho_e, emittance=emit_e, area=mesh.elem_area,
                     normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                     surface_id=mesh.elem_surface, material_id=mesh.elem_material,
-                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary)
+                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
+                    caustic=np.where(ff.hidden, 0.0, caustic),
+                    maps=maps.maps if maps is not None else None)
 
 
-def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(), spec=None):
+def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(), spec=None,
+                       opaque=None):
     """Each luminaire's direct irradiance on the elements, (ne,) lux before dimming and colour,
-    from the cache where the mesh and the luminaire's placement and photometry are unchanged."""
+    from the cache where the mesh and the luminaire's placement and photometry are unchanged.
+    opaque : (np,) bool, transmitting patches the shadow rays may not pass (glass solids, whose
+    refracted light the illumination maps carry)."""
     import hashlib
 
     from radiosity.transport.luminaires import element_direct
     from radiosity.transport.specular import PANE
 
+    shadow_spec = spec
+    if spec is not None and opaque is not None and np.any(opaque):
+        from dataclasses import replace
+
+        from radiosity.transport.specular import MIRROR
+
+        shadow_spec = replace(spec, kind=np.where(opaque, MIRROR, spec.kind))  # blocks shadow rays
     digest = ff_cache.mesh_digest(mesh)
+    if shadow_spec is not spec:
+        digest += ":opaque:" + hashlib.sha256(np.asarray(opaque).tobytes()).hexdigest()
     if spec is not None and np.any(spec.kind == PANE):
         digest += ":panes:" + hashlib.sha256(np.concatenate([spec.kind, spec.ior, spec.transmittance]).tobytes()).hexdigest()
     if mirrors:
@@ -210,7 +245,7 @@ def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, mirrors=(
             from radiosity import tolerances
             from radiosity.transport.specular import transmission
 
-            visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, spec,
+            visibility = partial(transmission, engine, tri_patch, mesh.patch_normal, shadow_spec,
                                  offset=tolerances.SURFACE_OFFSET * mesh.diagonal)
             skip = spec.kind[mesh.elem_patch] == PANE
         computed = element_direct(mesh, [sources[i] for i, _ in missing], engine, hidden,
@@ -323,6 +358,8 @@ class _RefinementPasses:
     rho_m: np.ndarray
     emit_m: np.ndarray
     client: object = None  # a dask client: the new rows run on its cluster, as the first rows did
+    maps: object = None  # the illumination maps' MapsResult (their light on the new elements)
+    map_objects: list = None
 
     def form_factors(self, sub):
         return compute_form_factors(sub, self.settings, backend=self.backend, workers=self.workers,
@@ -331,12 +368,16 @@ class _RefinementPasses:
     def direct(self, sub, hidden):
         out = np.zeros((sub.n_elements, 3))
         if self.sources:
-            from radiosity.transport.luminaires import scene_mirrors
+            from radiosity.transport import illumination_maps as imaps
 
+            objects = self.map_objects or []
             per, _ = _direct_per_source(sub, self.sources, hidden, False, None,
-                                        scene_mirrors(self.scene), self.spec)
+                                        imaps.image_mirrors(self.scene, objects), self.spec,
+                                        opaque=imaps.opaque_patches(sub.patch_surface, objects))
             for src, h in zip(self.sources, per):
                 out += h[:, None] * src.scale[None, :]
+        if self.maps is not None:
+            out += np.where(hidden[:, None], 0.0, self.maps.maps.element_irradiance(sub))
         return out
 
     def emitter_direct(self, sub, hidden):
@@ -379,6 +420,12 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
     run id (`Solution.save`); the export is timed in the summary (written last)."""
     from radiosity.results.export import file_writer
 
+    also = {}
+    if sol.maps is not None:  # the illumination maps at texel resolution, for display
+        from radiosity.transport.illumination_maps import maps_writer
+
+        also["illumination_maps.npz"] = maps_writer(sol.maps)
+
     def write_vtp(tmp, run_id):
         t1 = time.perf_counter()
         file_writer(sol, ".vtp", run_id)(tmp)
@@ -386,7 +433,7 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
         if t_start is not None:
             sol.summary["timings"]["total"] = time.perf_counter() - t_start
 
-    sol.save(out_dir, also={"solution.vtp": write_vtp})
+    sol.save(out_dir, also={**also, "solution.vtp": write_vtp})
 
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,

@@ -229,7 +229,7 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         images.
     """
     from radiosity.transport.luminaires import (area_irradiance, element_emitter, image_irradiance,
-                                                make_sources, point_irradiance, scene_mirrors,
+                                                make_sources, point_irradiance,
                                                 stratified_emitter_points)
 
     if not scene.grids:
@@ -241,7 +241,12 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     rays = SceneRays(sol, spec)
     visibility = rays.visibility()
     sources = make_sources(scene, dim=dim)
-    mirrors = scene_mirrors(scene) if depth >= 1 else []
+    from radiosity.transport import illumination_maps as imaps
+
+    objects = imaps.map_objects(scene) if spec is not None and sources else []
+    # the maps' objects: faceted mirrors are no image sources, glass solids block shadow rays
+    mirrors = imaps.image_mirrors(scene, objects) if depth >= 1 else []
+    lum_visibility = imaps.shadow_visibility(rays, sol.surface_id, objects) or visibility
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
     out = []
@@ -251,16 +256,24 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
         direct = area_irradiance(pts, normals, samples, rays.engine, rays.offset,
                                  visibility=visibility)
         for src in sources:
-            h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=visibility)
+            h = point_irradiance(src, pts, normals, rays.engine, rays.offset, visibility=lum_visibility)
             if mirrors:
                 h = h + image_irradiance(src, pts, normals, mirrors, rays.engine, rays.offset,
-                                         visibility=visibility)
+                                         visibility=lum_visibility)
             direct += h[:, None] * src.color
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,
                                    specular_threshold=threshold)
         out.append(GridResult(name=grid.name, points=pts, normals=normals, direct=direct,
                               indirect=indirect, shape=shape, index=index, axes=axes,
                               dropped=int(shape[0] * shape[1] - len(pts))))
+    if objects:  # each grid is a receiver with a map of its own, crossed by the maps' rays
+        from radiosity.scene.settings import Settings
+
+        texel = (settings.map_texel if settings is not None else
+                 float((sol.summary or {}).get("settings", {}).get("map_texel", Settings.__dataclass_fields__["map_texel"].default)))
+        for g, e in zip(out, imaps.grid_caustic(scene, [(g.points, g.axes) for g in out], texel,
+                                                 depth, dim=dim)):
+            g.caustic = g.caustic + e
     return out
 
 

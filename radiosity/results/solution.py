@@ -61,6 +61,9 @@ class Solution:
     hanging: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     summary: dict = field(default_factory=dict)
     caustic: np.ndarray | None = None
+    #: the illumination maps at texel resolution (radiosity.transport.illumination_maps
+    #: IlluminationMaps, saved as illumination_maps.npz beside the solution) or None
+    maps: object = None
 
     ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
               "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",
@@ -133,7 +136,9 @@ class Solution:
             except (ValueError, OSError) as exc:
                 raise InputError(npz, None, f"unreadable solution ({exc})") from None
             if summary.get("run_id") == run_id:
-                return cls(**arrays, summary=summary)
+                from radiosity.transport.illumination_maps import load_maps
+
+                return cls(**arrays, summary=summary, maps=load_maps(out, run_id))
             time.sleep(LOAD_RETRY_SECONDS)  # a writer is replacing the set: read it again
         raise InputError(js, "run_id", f"summary.json is not from the run that wrote {npz.name} "
                          "(solve again to write them as one set)")

@@ -323,15 +323,60 @@ class IlluminationMaps:
         return sum((m.flux.reshape(-1, 3).sum(axis=0) for m in self.maps.values()), np.zeros(3))
 
     def arrays(self) -> dict:
-        """The maps as plain arrays (for an npz): per map k, ``k_origin``, ``k_axes`` (3, 3: u, v,
-        normal), ``k_step``, ``k_irradiance`` (nu, nv, 3) lux; ``polygons`` and ``texel``."""
+        """The maps as plain arrays (for an npz): ``texel``, ``polygons`` (p,) and per map k
+        ``k_frame`` (4, 3: origin, u, v, normal) m, ``k_step`` (2,) m, ``k_flux`` (nu, nv, 3)
+        lm, ``k_area`` (nu, nv) m2."""
         out = {"texel": np.array(self.texel), "polygons": np.array(sorted(self.maps), dtype=np.int64)}
         for p, m in self.maps.items():
-            out[f"{p}_origin"] = m.origin
-            out[f"{p}_axes"] = np.stack([m.u, m.v, m.normal])
-            out[f"{p}_step"] = np.array(m.step)
-            out[f"{p}_irradiance"] = m.irradiance
+            out[f"{p}_frame"] = np.stack([m.origin, m.u, m.v, m.normal])
+            out[f"{p}_step"] = np.array(m.step, dtype=np.float64)
+            out[f"{p}_flux"] = m.flux
+            out[f"{p}_area"] = m.area
         return out
+
+    @classmethod
+    def from_arrays(cls, data) -> "IlluminationMaps":
+        """The inverse of `arrays` (a mapping of arrays, e.g. an open npz)."""
+        out = cls(texel=float(data["texel"]))
+        for p in np.asarray(data["polygons"]).tolist():
+            f = np.asarray(data[f"{p}_frame"], dtype=np.float64)
+            flux = np.asarray(data[f"{p}_flux"], dtype=np.float64)
+            out.maps[int(p)] = PlaneMap(origin=f[0], u=f[1], v=f[2], normal=f[3],
+                                        step=tuple(np.asarray(data[f"{p}_step"]).tolist()),
+                                        shape=flux.shape[:2], flux=flux,
+                                        area=np.asarray(data[f"{p}_area"], dtype=np.float64))
+        return out
+
+
+#: the file beside solution.npz that keeps the maps at texel resolution
+MAPS_FILE = "illumination_maps.npz"
+
+
+def maps_writer(maps: IlluminationMaps):
+    """A writer(tmp_path, run_id) of MAPS_FILE for `radiosity.results.solution.Solution.save`."""
+
+    def write(tmp, run_id):
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, run_id=np.array(run_id), **maps.arrays())
+
+    return write
+
+
+def load_maps(out_dir, run_id) -> IlluminationMaps | None:
+    """The maps saved with the solution of ``run_id`` in ``out_dir``; None where there are none
+    (or the file is from another run)."""
+    from pathlib import Path
+
+    path = Path(out_dir) / MAPS_FILE
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if run_id is None or str(data["run_id"]) != str(run_id):
+                return None
+            return IlluminationMaps.from_arrays(data)
+    except (ValueError, OSError, KeyError):
+        return None
 
 
 def polygon_maps(mesh, tri_patch, paths, texel: float) -> IlluminationMaps:
@@ -461,20 +506,38 @@ def splat_crossings(m: PlaneMap, paths, extent) -> None:
     m.splat(x[inside], paths.seg_flux[hit][inside])
 
 
-def grid_caustic(scene, grids: list, settings) -> list:
+def grid_caustic(scene, grids: list, texel: float, specular_depth: int, *, dim=None) -> list:
     """(k, 3) lux per grid (``grids``: (points (k, 3), axes (origin, u, v)) of each): the maps'
     light crossing each grid's rectangle from its front, traced through the scene's polygons
-    with the solve's rays (same seed); zeros where the scene has no map objects."""
+    with the solve's rays (same seed; ``texel`` m and ``specular_depth`` as the solve's);
+    zeros where the scene has no map objects."""
     objects = map_objects(scene)
     if not objects or not scene.luminaires:
         return [np.zeros((len(p), 3)) for p, _ in grids]
     from radiosity.transport.luminaires import make_sources
 
     tris, mat, surf = scene_triangles(scene)
-    paths, _ = trace_scene(scene, tris, mat, surf, objects, make_sources(scene), settings)
+    paths, _ = trace_scene(scene, tris, mat, surf, objects, make_sources(scene, dim=dim),
+                           SimpleNamespace(map_texel=texel, specular_depth=specular_depth))
     out = []
     for pts, (origin, u, v) in grids:
-        m = grid_map(origin, u, v, settings.map_texel)
+        m = grid_map(origin, u, v, texel)
         splat_crossings(m, paths, (float(np.linalg.norm(u)), float(np.linalg.norm(v))))
         out.append(m.sample(pts) if len(pts) else np.zeros((0, 3)))
     return out
+
+
+def shadow_visibility(rays, elem_surface, objects):
+    """The sensor grids' shadow-ray visibility with the glass solids opaque (their refracted
+    light is the maps'), or None where there is no glass solid. rays : the grids' SceneRays
+    (engine, tri_elem, normals, per-element spec, offset); elem_surface : (ne,) surface ids."""
+    from dataclasses import replace
+    from functools import partial
+
+    from radiosity.transport.specular import MIRROR, transmission
+
+    glass = [o.surface for o in objects if o.kind == "glass"]
+    if not glass or rays.spec is None:
+        return None
+    spec = replace(rays.spec, kind=np.where(np.isin(elem_surface, glass), MIRROR, rays.spec.kind))
+    return partial(transmission, rays.engine, rays.tri_elem, rays.normals, spec, offset=rays.offset)
