@@ -321,3 +321,73 @@ map_texel = 0.005
     got = np.array([floor.sample(p)[:, 1].mean() for p in rings])
     err = np.abs(got / ref - 1)
     assert np.all(err < FACET_TOLERANCE), (got, ref, err)
+
+
+# --------------------------------------------------------------------------------------------
+# the pipeline: a first-shot stage, the solution's caustic, the grids, the summary
+
+BALL_SCENE = """
+[materials.floor]
+reflectance = 0.5
+[materials.glass]
+reflectance = 0.0
+transmittance = 1.0
+ior = 1.5
+[[surfaces]]
+polygon = [[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]]
+material = "floor"
+[[luminaires]]
+name = "bulb"
+position = [0, 0, 1.25]
+intensity = 100
+[[grids]]
+name = "low"
+origin = [-0.3, -0.3, 0.02]
+u = [0.6, 0, 0]
+v = [0, 0.6, 0]
+spacing = 0.005
+[solve]
+max_patch_area = 0.01
+map_texel = 0.005
+backend = "raycast"
+rays = 64
+"""
+
+
+def test_pipeline_adds_the_maps_to_direct_caustic_and_grids(tmp_path):
+    from radiosity.pipeline import analyze_scene
+    from radiosity.results.solution import Solution
+
+    ball = trimesh.creation.icosphere(subdivisions=1, radius=BALL["radius"])
+    ball.apply_translation(BALL["centre"])
+    ball.export(tmp_path / "ball.obj")
+    (tmp_path / "scene.toml").write_text(BALL_SCENE + '[[surfaces]]\nmesh = "ball.obj"\nmaterial = "glass"\n')
+    report = analyze_scene(load_scene(tmp_path / "scene.toml"), tmp_path / "out", use_cache=False)
+    sol = Solution.load(tmp_path / "out")
+    assert "illumination_maps" in sol.summary["stages"]["ran"]
+    rec = sol.summary["illumination_maps"]
+    floor = sol.surface_id == 0
+    # the solution carries the maps' flux on the floor as caustic, and as part of the direct light
+    assert float(sol.caustic[floor] @ sol.area[floor]) == pytest.approx(rec["caustic_lm"], rel=1e-6)
+    # under the ball the straight shadow rays are blocked: what lights it is the caustic alone
+    below = floor & (np.hypot(sol.centroid[:, 0], sol.centroid[:, 1]) < 0.04)
+    assert below.sum() == 4
+    straight = sol.direct[below, 1] - sol.caustic[below]
+    assert np.all(np.abs(straight) < 1e-6 * sol.caustic[below].max())
+    assert sol.maps is not None and len(sol.maps.maps) == 1  # kept at texel resolution
+    # the grid 2 cm above the floor takes the rays crossing it: the same flux as the floor map's
+    # within its rectangle (what misses the rectangle lands beyond 0.3 m, a fraction of a percent)
+    g = report["grids"]["low"]
+    grid_flux = g["caustic_avg"] * 0.36
+    assert grid_flux == pytest.approx(rec["caustic_lm"], rel=FLUX_TOLERANCE)
+
+
+def test_scene_without_glass_or_facets_skips_the_maps(tmp_path):
+    from radiosity.pipeline import solve_scene
+
+    (tmp_path / "scene.toml").write_text(BALL_SCENE.replace("[[grids]]", "[[x]]").split("[[x]]")[0]
+                                         + "[solve]\nmax_patch_area = 0.1\nbackend = \"raycast\"\nrays = 16\n")
+    sol = solve_scene(load_scene(tmp_path / "scene.toml"), use_cache=False)
+    assert "illumination_maps" not in sol.summary["stages"]["ran"]
+    assert "glass" in sol.summary["stages"]["skipped"]["illumination_maps"]
+    assert not np.any(sol.caustic)
