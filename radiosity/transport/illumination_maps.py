@@ -541,3 +541,34 @@ def shadow_visibility(rays, elem_surface, objects):
         return None
     spec = replace(rays.spec, kind=np.where(np.isin(elem_surface, glass), MIRROR, rays.spec.kind))
     return partial(transmission, rays.engine, rays.tri_elem, rays.normals, spec, offset=rays.offset)
+
+
+def maps_polydata(maps: IlluminationMaps):
+    """The maps as a pyvista.PolyData point cloud for display: one point per node with area
+    (texel resolution), point arrays ``irradiance`` (n, 3) lux, ``illuminance`` (n,) lux (Y),
+    ``polygon`` (n,) int64 (the receiving polygon's index)."""
+    import pyvista as pv
+
+    pts, e, poly = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0, np.int64)]
+    for p, m in sorted(maps.maps.items()):
+        ok = m.area.reshape(-1) > 0
+        pts.append(m.node_points()[ok])
+        e.append(m.irradiance.reshape(-1, 3)[ok])
+        poly.append(np.full(int(ok.sum()), p, dtype=np.int64))
+    cloud = pv.PolyData(np.concatenate(pts))
+    irr = np.concatenate(e)
+    cloud.point_data["irradiance"] = irr
+    cloud.point_data["illuminance"] = irr @ LUMINOUS
+    cloud.point_data["polygon"] = np.concatenate(poly)
+    return cloud
+
+
+def vtp_writer(maps: IlluminationMaps):
+    """A writer(tmp_path, run_id) of the maps' point cloud (`maps_polydata`) as a .vtp."""
+
+    def write(tmp, run_id):
+        cloud = maps_polydata(maps)
+        cloud.field_data["run_id"] = np.array([run_id])
+        cloud.save(tmp, binary=True)
+
+    return write
