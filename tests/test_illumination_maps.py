@@ -375,6 +375,17 @@ def test_pipeline_adds_the_maps_to_direct_caustic_and_grids(tmp_path):
     straight = sol.direct[below, 1] - sol.caustic[below]
     assert np.all(np.abs(straight) < 1e-6 * sol.caustic[below].max())
     assert sol.maps is not None and len(sol.maps.maps) == 1  # kept at texel resolution
+    # ... and shown: the point cloud of the nodes carries the same flux, the glTF a texture
+    import pygltflib
+    import pyvista as pv
+
+    from radiosity.results.export import export
+
+    cloud = pv.read(tmp_path / "out" / "illumination_maps.vtp")
+    assert float(cloud.point_data["illuminance"] @ cloud.point_data["area"]) == pytest.approx(
+        rec["caustic_lm"], rel=1e-6)
+    export(sol, tmp_path / "lit.glb")
+    assert len(pygltflib.GLTF2().load(str(tmp_path / "lit.glb")).images) == 1
     # the grid 2 cm above the floor takes the rays crossing it: the same flux as the floor map's
     # within its rectangle (what misses the rectangle lands beyond 0.3 m, a fraction of a percent)
     g = report["grids"]["low"]
@@ -391,3 +402,47 @@ def test_scene_without_glass_or_facets_skips_the_maps(tmp_path):
     assert "illumination_maps" not in sol.summary["stages"]["ran"]
     assert "glass" in sol.summary["stages"]["skipped"]["illumination_maps"]
     assert not np.any(sol.caustic)
+
+
+def test_single_planar_mirror_handed_to_the_maps_matches_its_image_source(tmp_path):
+    """A mirror square 0.2 x 0.2 m at z = 1 facing down, a 100 cd source 0.5 m under it: the
+    floor's map against the image source at z = 1.5, I s cos / d^2, on rings inside the patch
+    of reflected light (|x|, |y| < 0.3 m)."""
+    (tmp_path / "scene.toml").write_text(f"""
+[materials.floor]
+reflectance = 0.5
+[materials.mirror]
+reflectance = 0.0
+specular = {SPECULAR}
+[[surfaces]]
+polygon = [[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]]
+material = "floor"
+[[surfaces]]
+polygon = [[-0.1, -0.1, 1], [-0.1, 0.1, 1], [0.1, 0.1, 1], [0.1, -0.1, 1]]
+material = "mirror"
+[[luminaires]]
+name = "bulb"
+position = [0, 0, 0.5]
+intensity = {INTENSITY}
+[solve]
+map_texel = 0.005
+""")
+    scene = load_scene(tmp_path / "scene.toml")
+    assert im.map_objects(scene) == []  # a planar mirror is the image sources' (and beams')
+    objects = [im.MapObject(surface=1, kind="facets", centre=np.array([0, 0, 1.0]), radius=0.1415,
+                            area=0.04)]
+    tris, mat, surf = im.scene_triangles(scene)
+    paths, _ = im.trace_scene(scene, tris, mat, surf, objects, make_sources(scene), scene_settings(scene))
+    floor = im.grid_map([-0.5, -0.5, 0.0], [1.0, 0, 0], [0, 1.0, 0], 0.005)
+    on = surf[paths.triangle] == 0
+    floor.splat(paths.points[on], paths.flux[on])
+    edges = np.arange(0.0, 0.28 + 1e-9, RING_WIDTH)
+    rings = _polar_rings(edges)
+    ref = []
+    for p in rings:
+        v = np.array([0, 0, 1.5]) - p
+        d2 = np.einsum("ij,ij->i", v, v)
+        ref.append((INTENSITY * SPECULAR * v[:, 2] / d2**1.5).mean())
+    got = np.array([floor.sample(p)[:, 1].mean() for p in rings])
+    err = np.abs(got / np.array(ref) - 1)
+    assert np.all(err < 0.02), (got, ref, err)

@@ -546,20 +546,23 @@ def shadow_visibility(rays, elem_surface, objects):
 def maps_polydata(maps: IlluminationMaps):
     """The maps as a pyvista.PolyData point cloud for display: one point per node with area
     (texel resolution), point arrays ``irradiance`` (n, 3) lux, ``illuminance`` (n,) lux (Y),
+    ``area`` (n,) m2 (the node's share of its polygon: illuminance x area sums to the flux),
     ``polygon`` (n,) int64 (the receiving polygon's index)."""
     import pyvista as pv
 
-    pts, e, poly = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0, np.int64)]
+    pts, e, poly, area = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0, np.int64)], [np.zeros(0)]
     for p, m in sorted(maps.maps.items()):
         ok = m.area.reshape(-1) > 0
         pts.append(m.node_points()[ok])
         e.append(m.irradiance.reshape(-1, 3)[ok])
         poly.append(np.full(int(ok.sum()), p, dtype=np.int64))
+        area.append(m.area.reshape(-1)[ok])
     cloud = pv.PolyData(np.concatenate(pts))
     irr = np.concatenate(e)
     cloud.point_data["irradiance"] = irr
     cloud.point_data["illuminance"] = irr @ LUMINOUS
     cloud.point_data["polygon"] = np.concatenate(poly)
+    cloud.point_data["area"] = np.concatenate(area)
     return cloud
 
 
