@@ -4,15 +4,16 @@ error on rings of the floor under a faceted reflector and under a glass ball.
 Faceted reflector: a paraboloid of 2560 flat mirror facets (specular 0.9) around a 100 cd point
 source 1 m above a 1 x 1 m floor (the scene of tests/test_illumination_maps.py). Reference: the
 closed-form sum of the facets' image sources (I s cos / d^2 where the line to the image crosses
-the facet), averaged over 8 rings 2 cm wide. Baseline: the per-facet image sources of
+the facet), averaged over 8 rings 2 cm wide (512 stratified points each). Baseline: the per-facet image sources of
 `radiosity.transport.luminaires.image_irradiance` (what the solve ran on a faceted mirror
 before: one image source per facet, shadow rays on both legs) at the same ring points.
 
 Glass ball: a 320-facet ball (r 5 cm, ior 1.5) 1 m under a 100 cd point source, 25 cm above the
 floor. Reference: the test's independent light tracer (Cyrus-Beck clipping against the facets,
-Snell, unpolarised Fresnel, TIR, both branches followed; 200k rays). Baseline: what the solve
+Snell, unpolarised Fresnel, TIR, both branches followed; 100k rays). Baseline: what the solve
 did before, the ball's faces as panes (straight shadow rays through two Fresnel slabs,
-`radiosity.transport.specular.transmission`), the flat disc of the issue.
+`radiosity.transport.specular.transmission`), the flat disc of the issue. Ring means of the
+maps on a 1 mm lattice (the faceted ball's caustic is spiky), of the panes on 512 points a ring.
 
 Rows: time (s, wall, this machine), peak traced memory (MB, tracemalloc: numpy's arrays), the
 worst and RMS relative error over the rings, and the flux on the floor against the reference.
@@ -82,8 +83,9 @@ def reflector(folder: Path):
     tri = T._reflector()
     trimesh.Trimesh(vertices=tri.reshape(-1, 3), faces=np.arange(len(tri) * 3).reshape(-1, 3),
                     process=False).export(folder / "reflector.obj")
-    T._scene(folder, "reflector.obj", "mirror")
+    (folder / "scene.toml").write_text(T.REFLECTOR_SCENE)
     scene = load_scene(folder / "scene.toml")
+    floor_map(scene, 0.01)  # warm-up: the compiled kernels load once
     rings = T._polar_rings(EDGES)
     ref = np.array([T._image_sources(tri, p).mean() for p in rings])
     rows = []
@@ -122,13 +124,13 @@ def glass_ball(folder: Path):
     T._scene(folder, "ball.obj", "glass", "specular_depth = 15")
     scene = load_scene(folder / "scene.toml")
     tri = np.asarray(ball.triangles)
-    (p, w), dt_ref, _ = measured(lambda: T._reference_ball(tri, 200_000, 30, np.random.default_rng(7)))
+    (p, w), dt_ref, _ = measured(lambda: T._reference_ball(tri, 100_000, 30, np.random.default_rng(7)))
     r = np.hypot(p[:, 0], p[:, 1])
     ref = np.array([w[(r >= a) & (r < b)].sum() / (math.pi * (b * b - a * a))
                     for a, b in zip(EDGES[:-1], EDGES[1:])])
     ref_flux = w.sum()
     rings = T._polar_rings(EDGES)
-    rows = [["glass ball", f"independent tracer (reference, 200k rays)", len(tri), 200_000, C.fmt(dt_ref),
+    rows = [["glass ball", "independent tracer (reference, 100k rays)", len(tri), 100_000, C.fmt(dt_ref),
              "-", "0", "0", "100 %"]]
 
     def panes():
@@ -161,7 +163,7 @@ def glass_ball(folder: Path):
                  *ring_errors(got, ref), f"{100 * flux / ref_flux:.1f} % (rings)"])
     for texel in (0.005, 0.0025):
         (m, rays), dt, mb = measured(partial(floor_map, scene, texel))
-        got = np.array([m.sample(q)[:, 1].mean() for q in rings])
+        got = T._map_rings(m, EDGES)  # a 1 mm lattice over the rings: the caustic is spiky
         rows.append(["glass ball", f"maps, texel {texel * 1000:g} mm", len(tri), rays, C.fmt(dt),
                      C.fmt(mb), *ring_errors(got, ref),
                      f"{100 * float(m.flux[..., 1].sum()) / ref_flux:.1f} %"])

@@ -215,6 +215,28 @@ FOCAL = 0.04
 SPECULAR = 0.9
 
 
+REFLECTOR_SCENE = f"""
+[materials.floor]
+reflectance = 0.5
+[materials.mirror]
+reflectance = 0.0
+specular = {SPECULAR}
+[[surfaces]]
+polygon = [[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]]
+material = "floor"
+[[surfaces]]
+mesh = "reflector.obj"
+material = "mirror"
+[[luminaires]]
+name = "bulb"
+position = {FOCUS.tolist()}
+intensity = {INTENSITY}
+[solve]
+max_patch_area = 0.01
+map_texel = 0.005
+"""
+
+
 def _reflector(n_phi=64, n_r=20, r_max=0.15):
     """A paraboloid z = focus + f - r^2 / (4 f) opening downward, cut into flat triangles
     (n_phi x n_r quads, each two facets; a fan at the vertex), normals toward the focus."""
@@ -285,26 +307,7 @@ def test_faceted_reflector_map_matches_facet_image_sources(tmp_path):
     assert len(tri) > 2000
     trimesh.Trimesh(vertices=tri.reshape(-1, 3), faces=np.arange(len(tri) * 3).reshape(-1, 3),
                     process=False).export(tmp_path / "reflector.obj")
-    (tmp_path / "scene.toml").write_text(f"""
-[materials.floor]
-reflectance = 0.5
-[materials.mirror]
-reflectance = 0.0
-specular = {SPECULAR}
-[[surfaces]]
-polygon = [[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]]
-material = "floor"
-[[surfaces]]
-mesh = "reflector.obj"
-material = "mirror"
-[[luminaires]]
-name = "bulb"
-position = {FOCUS.tolist()}
-intensity = {INTENSITY}
-[solve]
-max_patch_area = 0.01
-map_texel = 0.005
-""")
+    (tmp_path / "scene.toml").write_text(REFLECTOR_SCENE)
     scene = load_scene(tmp_path / "scene.toml")
     objects = im.map_objects(scene)
     assert [o.kind for o in objects] == ["facets"]
@@ -446,3 +449,23 @@ map_texel = 0.005
     got = np.array([floor.sample(p)[:, 1].mean() for p in rings])
     err = np.abs(got / np.array(ref) - 1)
     assert np.all(err < 0.02), (got, ref, err)
+
+
+def test_a_texel_too_small_is_a_one_line_input_error(tmp_path):
+    from radiosity.errors import InputError
+    from radiosity.pipeline import solve_scene
+
+    (tmp_path / "scene.toml").write_text(BALL_SCENE.split("[[grids]]")[0] + """
+[[surfaces]]
+box = { min = [-0.1, -0.1, 0.2], max = [0.1, 0.1, 0.4] }
+facing = "outward"
+material = "glass"
+[solve]
+map_texel = 0.00001
+max_patch_area = 0.1
+backend = "raycast"
+rays = 16
+""")
+    with pytest.raises(InputError, match="map_texel") as err:
+        solve_scene(load_scene(tmp_path / "scene.toml"), use_cache=False)
+    assert "\n" not in str(err.value) and "scene.toml" in str(err.value)

@@ -48,6 +48,9 @@ SAMPLES_PER_TEXEL = 2
 MAX_SAMPLES_PER_SIDE = 48
 #: seed of the ray stream (the solve and the grids trace the same rays)
 SEED = 1986
+#: the most nodes one map may have (a receiving polygon or a grid at ``map_texel``): 4e6 nodes
+#: hold 128 MB of flux and area
+MAX_MAP_NODES = 4_000_000
 
 
 @dataclass
@@ -441,6 +444,27 @@ def trace_scene(scene, triangles, tri_material, tri_surface, objects, sources, s
     return paths, engine
 
 
+def check_texels(scene, texel: float, rectangles=()) -> None:
+    """Raise InputError (``solve.map_texel``) where a map of a polygon of the scene, or of one of
+    ``rectangles`` ((origin, u, v) of the grids), would have more than MAX_MAP_NODES nodes."""
+    from radiosity.errors import InputError
+    from radiosity.scene.geometry import plane_frame, to_plane
+
+    extents = []
+    for s in scene.surfaces:
+        for p in s.polygons:
+            q = to_plane(np.asarray(p, float), plane_frame(np.asarray(p, float)))
+            extents.append((np.ptp(q, axis=0) * math.sqrt(2), s.label))  # any in-plane axes
+    for origin, u, v in rectangles:
+        extents.append((np.array([np.linalg.norm(u), np.linalg.norm(v)]), "a grid"))
+    for ext, label in extents:
+        nodes = float(np.prod(ext / texel + 2))
+        if nodes > MAX_MAP_NODES:
+            raise InputError(scene.path, "solve.map_texel",
+                             f"{texel:g} m gives {nodes:.3g} texels on {label} (at most "
+                             f"{MAX_MAP_NODES:.0e}): use a larger texel")
+
+
 def first_shot(scene, mesh, sources, settings, objects=None) -> MapsResult | None:
     """The maps' first-shot light on ``mesh``'s elements; None where the scene has no glass
     solid or faceted mirror (or no luminaire). The rays are traced through the mesh's patches
@@ -448,6 +472,7 @@ def first_shot(scene, mesh, sources, settings, objects=None) -> MapsResult | Non
     objects = map_objects(scene) if objects is None else objects
     if not objects or not sources:
         return None
+    check_texels(scene, settings.map_texel)
     triangles, tri_patch = mesh.patch_triangles()
     paths, _ = trace_scene(scene, triangles, mesh.patch_material[tri_patch],
                            mesh.patch_surface[tri_patch], objects, sources, settings)
@@ -516,6 +541,7 @@ def grid_caustic(scene, grids: list, texel: float, specular_depth: int, *, dim=N
         return [np.zeros((len(p), 3)) for p, _ in grids]
     from radiosity.transport.luminaires import make_sources
 
+    check_texels(scene, texel, [axes for _, axes in grids])
     tris, mat, surf = scene_triangles(scene)
     paths, _ = trace_scene(scene, tris, mat, surf, objects, make_sources(scene, dim=dim),
                            SimpleNamespace(map_texel=texel, specular_depth=specular_depth))
