@@ -187,20 +187,18 @@ def map_textures(sol: Solution, exposure: float | None = None):
     from PIL import Image
     from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 
+    from radiosity.transport.illumination_maps import elements_on_map
+
     taken = np.zeros(len(sol.area), dtype=bool)
     if sol.maps is None or not sol.maps.maps:
         return [], taken
     k = solution_exposure(sol) if exposure is None else float(exposure)
-    diag = float(np.linalg.norm(np.ptp(sol.vertices, axis=0)))
     vb = sol.vertex_values(sol.radiosity)
     vc = sol.vertex_values(sol.caustic)
     out = []
     for m in sol.maps.maps.values():
         nu, nv = m.shape
-        rel = sol.centroid - m.origin
-        a, b = rel @ m.u / m.step[0], rel @ m.v / m.step[1]
-        sel = ((sol.normal @ m.normal > 0.999) & (np.abs(rel @ m.normal) < 1e-6 * diag)
-               & (a >= -0.5) & (a <= nu - 0.5) & (b >= -0.5) & (b <= nv - 0.5) & ~taken)
+        sel = elements_on_map(sol, m, taken)
         if not sel.any():
             continue
         taken |= sel

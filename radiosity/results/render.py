@@ -236,6 +236,10 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
         raise InputError(None, "--exposure", f"must be a positive number, got {exposure}")
     chosen = select_views(scene, view)
     cameras = [(v, camera_from_view(scene, v, i)) for i, v in chosen]
+    if solution.maps is not None:  # the illumination maps' detail, at about texel size
+        from radiosity.transport.illumination_maps import display_solution
+
+        solution = display_solution(solution)
     arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
     paths: list[Path] = []
     for v, cam in cameras:

@@ -601,3 +601,78 @@ def vtp_writer(maps: IlluminationMaps):
         cloud.save(tmp, binary=True)
 
     return write
+
+
+def elements_on_map(sol, m: PlaneMap, taken=None) -> np.ndarray:
+    """(ne,) bool: the solution's elements lying on the map's polygon (same plane and facing,
+    centroid within the node lattice), not already ``taken``."""
+    diag = float(np.linalg.norm(np.ptp(sol.vertices, axis=0)))
+    nu, nv = m.shape
+    rel = sol.centroid - m.origin
+    a, b = rel @ m.u / m.step[0], rel @ m.v / m.step[1]
+    sel = ((sol.normal @ m.normal > 0.999) & (np.abs(rel @ m.normal) < 1e-6 * diag)
+           & (a >= -0.5) & (a <= nu - 0.5) & (b >= -0.5) & (b <= nv - 0.5))
+    return sel if taken is None else sel & ~taken
+
+
+#: a display element is split into at most this many sub-elements per side
+MAX_DISPLAY_SPLIT = 16
+
+
+def display_solution(sol):
+    """The solution with the elements under the maps split to about texel size for display (the
+    render pass reads the map's detail through it): each quadrilateral element (a parallelogram)
+    of a mapped polygon becomes k x k sub-elements, k = its side over the texel (at most
+    MAX_DISPLAY_SPLIT), whose radiosity is ``B + rho (E_map - mean E_map)``: the map's detail
+    about the element's own value, so each element keeps its mean. Triangles, and elements off
+    the maps, are kept as they are. Returns ``sol`` itself where it has no maps."""
+    from dataclasses import replace
+
+    if sol.maps is None or not sol.maps.maps:
+        return sol
+    texel = sol.maps.texel
+    taken = np.zeros(len(sol.area), dtype=bool)
+    new_v, new_rows, parent, values = [], [], [], []
+    nv0 = len(sol.vertices)
+    count = nv0
+    for m in sol.maps.maps.values():
+        sel = np.flatnonzero(elements_on_map(sol, m, taken) & (sol.elem_corners[:, 3] >= 0))
+        taken[sel] = True
+        for e in sel:
+            c = sol.elem_corners[e]
+            a, b, d = sol.vertices[c[0]], sol.vertices[c[1]], sol.vertices[c[3]]
+            k = int(np.clip(math.ceil(math.sqrt(sol.area[e]) / texel), 1, MAX_DISPLAY_SPLIT))
+            g = np.arange(k + 1) / k
+            s, t = np.meshgrid(g, g, indexing="ij")
+            pts = a + s.reshape(-1, 1) * (b - a) + t.reshape(-1, 1) * (d - a)
+            idx = count + np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
+            count += (k + 1) ** 2
+            new_v.append(pts)
+            rows = np.stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(),
+                             idx[:-1, 1:].ravel()], axis=1)
+            gc = (np.arange(k) + 0.5) / k
+            sc, tc = np.meshgrid(gc, gc, indexing="ij")
+            centres = a + sc.reshape(-1, 1) * (b - a) + tc.reshape(-1, 1) * (d - a)
+            e_map = m.sample(centres)
+            values.append(sol.radiosity[e] + sol.reflectance[e] * (e_map - e_map.mean(axis=0)))
+            new_rows.append(rows)
+            parent.append(np.full(k * k, e))
+    if not new_rows:
+        return sol
+    keep = np.flatnonzero(~taken)
+    sub_parent = np.concatenate(parent)
+    rows = np.concatenate(new_rows)
+    vertices = np.concatenate([sol.vertices] + new_v)
+    split = np.concatenate([np.full(len(r), len(r), dtype=np.float64) for r in new_rows])
+    parent = np.concatenate([keep, sub_parent])
+    per = lambda arr: arr[parent]  # noqa: E731
+    return replace(
+        sol, vertices=vertices, elem_corners=np.concatenate([sol.elem_corners[keep], rows]),
+        radiosity=np.concatenate([sol.radiosity[keep]] + values),
+        irradiance=per(sol.irradiance), direct=per(sol.direct), reflectance=per(sol.reflectance),
+        emittance=per(sol.emittance), area=np.concatenate([sol.area[keep], sol.area[sub_parent] / split]),
+        normal=per(sol.normal),
+        centroid=np.concatenate([sol.centroid[keep], vertices[rows].mean(axis=1)]),
+        surface_id=per(sol.surface_id), material_id=per(sol.material_id), patch_id=per(sol.patch_id),
+        hidden=per(sol.hidden), caustic=per(sol.caustic),
+        hanging=np.zeros((0, 3), dtype=np.int64), maps=None)
