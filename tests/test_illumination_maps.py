@@ -392,7 +392,8 @@ def test_pipeline_adds_the_maps_to_direct_caustic_and_grids(tmp_path):
     # the render pass reads the map's detail: the floor's elements split to about texel size,
     # each element keeping its mean radiosity
     shown = im.display_solution(sol)
-    assert len(shown.area) > 4 * len(sol.area)
+    assert len(shown.area) > len(sol.area)
+    assert shown.radiosity[:, 1].max() > 1.5 * sol.radiosity[:, 1].max()  # the caustic's peaks
     np.testing.assert_allclose(shown.radiosity.T @ shown.area, sol.radiosity.T @ sol.area, rtol=1e-9)
     # the grid 2 cm above the floor takes the rays crossing it: the same flux as the floor map's
     # within its rectangle (what misses the rectangle lands beyond 0.3 m, a fraction of a percent)

@@ -617,6 +617,8 @@ def elements_on_map(sol, m: PlaneMap, taken=None) -> np.ndarray:
 
 #: a display element is split into at most this many sub-elements per side
 MAX_DISPLAY_SPLIT = 16
+#: ... and only where the map's detail over it spans more than this fraction of its radiosity
+DISPLAY_DETAIL = 0.05
 
 
 def display_solution(sol):
@@ -624,8 +626,9 @@ def display_solution(sol):
     render pass reads the map's detail through it): each quadrilateral element (a parallelogram)
     of a mapped polygon becomes k x k sub-elements, k = its side over the texel (at most
     MAX_DISPLAY_SPLIT), whose radiosity is ``B + rho (E_map - mean E_map)``: the map's detail
-    about the element's own value, so each element keeps its mean. Triangles, and elements off
-    the maps, are kept as they are. Returns ``sol`` itself where it has no maps."""
+    about the element's own value, so each element keeps its mean. Triangles, elements off the
+    maps and elements whose detail spans less than DISPLAY_DETAIL of their radiosity are kept
+    as they are. Returns ``sol`` itself where it has no maps."""
     from dataclasses import replace
 
     if sol.maps is None or not sol.maps.maps:
@@ -654,7 +657,13 @@ def display_solution(sol):
             sc, tc = np.meshgrid(gc, gc, indexing="ij")
             centres = a + sc.reshape(-1, 1) * (b - a) + tc.reshape(-1, 1) * (d - a)
             e_map = m.sample(centres)
-            values.append(sol.radiosity[e] + sol.reflectance[e] * (e_map - e_map.mean(axis=0)))
+            detail = sol.reflectance[e] * (e_map - e_map.mean(axis=0))
+            if np.ptp(detail @ LUMINOUS) <= DISPLAY_DETAIL * max(float(sol.radiosity[e] @ LUMINOUS), 1e-300):
+                count -= (k + 1) ** 2  # no detail worth showing: the element stays whole
+                new_v.pop()
+                taken[e] = False
+                continue
+            values.append(sol.radiosity[e] + detail)
             new_rows.append(rows)
             parent.append(np.full(k * k, e))
     if not new_rows:
