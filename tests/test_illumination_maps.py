@@ -204,7 +204,11 @@ def test_glass_ball_caustic_flux_matches_independent_tracer(glass_ball):
     assert abs(got / w.sum() - 1) < FLUX_TOLERANCE, (got, w.sum())
     # the solve's elements carry exactly the flux splatted into the maps
     assert res.record["elements_lm"] == pytest.approx(res.record["caustic_lm"], rel=1e-9)
-    assert res.record["rays"] < 300_000  # aimed at the ball's cone, not the sphere
+    # the rays are aimed at the ball's cone, not the sphere: nearly all of them reach it (the
+    # faceted ball's silhouette against its bounding sphere's), and they carry I x the cone
+    d = np.linalg.norm(BALL["centre"] - LIGHT)
+    cone = INTENSITY * 2 * math.pi * (1 - math.sqrt(1 - (BALL["radius"] / d) ** 2))
+    assert 0.95 < res.record["aimed_lm"] / cone < 1.0
 
 
 # --------------------------------------------------------------------------------------------
