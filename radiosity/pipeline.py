@@ -113,8 +113,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     if map_objects:
         with timer.stage("illumination_maps"):
             maps = imaps.first_shot(scene, mesh, sources, settings, map_objects)
-            direct += maps.irradiance  # first-shot light the solve reflects
-            caustic += maps.irradiance @ LUMINOUS
+            on_map = np.where(ff.hidden[:, None], 0.0, maps.irradiance)  # none under furniture
+            direct += on_map  # first-shot light the solve reflects
+            caustic += on_map @ LUMINOUS
         say(f"illumination maps: {maps.record['rays']} rays, {maps.record['caustic_lm']:.1f} lm")
     emitters, emitter_info = _emitter_plan(scene, mesh, spec)
     emit_direct = None
@@ -139,7 +140,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
             if maps is not None:  # the refined elements' means of the same maps
-                caustic = maps.maps.element_irradiance(mesh) @ LUMINOUS
+                caustic = np.where(ff.hidden, 0.0, maps.maps.element_irradiance(mesh) @ LUMINOUS)
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
