@@ -423,7 +423,8 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
     also = {}
     if sol.maps is not None:  # the illumination maps at texel resolution, for display
-        from radiosity.transport.illumination_maps import maps_writer, vtp_writer
+        from radiosity.results.map_display import vtp_writer
+        from radiosity.transport.illumination_maps import maps_writer
 
         also["illumination_maps.npz"] = maps_writer(sol.maps)
         also["illumination_maps.vtp"] = vtp_writer(sol.maps)  # the fine point array (ParaView)

@@ -395,7 +395,9 @@ def test_pipeline_adds_the_maps_to_direct_caustic_and_grids(tmp_path):
     assert len(pygltflib.GLTF2().load(str(tmp_path / "lit.glb")).images) == 1
     # the render pass reads the map's detail: the floor's elements split to about texel size,
     # each element keeping its mean radiosity
-    shown = im.display_solution(sol)
+    from radiosity.results.map_display import display_solution
+
+    shown = display_solution(sol)
     assert len(shown.area) > len(sol.area)
     assert shown.radiosity[:, 1].max() > 1.5 * sol.radiosity[:, 1].max()  # the caustic's peaks
     np.testing.assert_allclose(shown.radiosity.T @ shown.area, sol.radiosity.T @ sol.area, rtol=1e-9)

@@ -187,7 +187,7 @@ def map_textures(sol: Solution, exposure: float | None = None):
     from PIL import Image
     from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 
-    from radiosity.transport.illumination_maps import elements_on_map
+    from radiosity.results.map_display import elements_on_map
 
     taken = np.zeros(len(sol.area), dtype=bool)
     if sol.maps is None or not sol.maps.maps:

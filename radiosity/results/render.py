@@ -237,7 +237,7 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
     chosen = select_views(scene, view)
     cameras = [(v, camera_from_view(scene, v, i)) for i, v in chosen]
     if solution.maps is not None:  # the illumination maps' detail, at about texel size
-        from radiosity.transport.illumination_maps import display_solution
+        from radiosity.results.map_display import display_solution
 
         solution = display_solution(solution)
     arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
