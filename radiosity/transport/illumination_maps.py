@@ -426,7 +426,8 @@ def scene_triangles(scene):
     tris, mat, surf = [], [], []
     for s in scene.surfaces:
         for poly, mid in zip(s.polygons, s.material_ids):
-            t = triangulate_polygon(np.asarray(poly, float))
+            p = np.asarray(poly, float)
+            t = p[None] if len(p) == 3 else triangulate_polygon(p)  # a mesh's facets are triangles
             tris.append(t)
             mat += [int(mid)] * len(t)
             surf += [s.index] * len(t)
