@@ -70,15 +70,25 @@ class MapObject:
     inward: bool = False
 
 
-def _planes(polys) -> int:
+def _normals_areas(polys):
+    """(unit normals (k, 3), areas (k,) m2) of polygons; triangles at once, others one by one."""
     from radiosity.scene.geometry import polygon_normal_area
 
-    keys = set()
+    if all(len(p) == 3 for p in polys):
+        tri = np.asarray(polys, dtype=np.float64)
+        n = 0.5 * np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        a = np.linalg.norm(n, axis=1)
+        return n / np.where(a > 0, a, 1.0)[:, None], a
+    na = [polygon_normal_area(p) for p in polys]
+    return np.array([n for n, _ in na]).reshape(-1, 3), np.array([a for _, a in na])
+
+
+def _planes(polys) -> int:
+    """How many distinct planes the polygons lie in."""
+    n, _ = _normals_areas(polys)
     scale = max(float(np.ptp(np.concatenate(polys), axis=0).max()), 1e-300)
-    for p in polys:
-        n, _ = polygon_normal_area(p)
-        keys.add(tuple(np.round(np.append(n, (p[0] @ n) / scale), 6)))
-    return len(keys)
+    d = np.einsum("ij,ij->i", n, np.array([p[0] for p in polys])) / scale
+    return len(np.unique(np.round(np.column_stack([n, d]), 6), axis=0))
 
 
 def _signed_volume(polys) -> float:
@@ -94,7 +104,6 @@ def _signed_volume(polys) -> float:
 def map_objects(scene) -> list:
     """The scene's glass solids and faceted mirrors (see the module doc), as `MapObject`s."""
     from radiosity.results.render import closed_surfaces
-    from radiosity.scene.geometry import polygon_normal_area
     from radiosity.transport.specular import MIRROR, PANE, material_kinds
 
     kind = material_kinds(scene.materials)[0]
@@ -117,7 +126,7 @@ def map_objects(scene) -> list:
         pts = np.concatenate(polys)
         centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
         radius = float(np.linalg.norm(pts - centre, axis=1).max())
-        area = float(sum(polygon_normal_area(p)[1] for p in polys))
+        area = float(_normals_areas(polys)[1].sum())
         out.append(MapObject(surface=i, kind=what, centre=centre, radius=radius, area=area,
                              inward=what == "glass" and _signed_volume(polys) < 0))
     return out
