@@ -59,7 +59,13 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     timer = Timer()
     say = log or (lambda msg: None)
     check_budget(scene, settings)  # refuse a mesh out of memory's reach before any work
-    trace, beam_info = _caustic_beams(scene, settings, dim, timer)
+    from radiosity.transport import illumination_maps as imaps
+    from radiosity.transport.specular import has_specular
+
+    # glass solids and faceted mirrors: the illumination maps carry the luminaires' light by way
+    # of them, so the beams take them as plain occluders
+    map_objects = imaps.map_objects(scene) if scene.luminaires and has_specular(scene.materials) else []
+    trace, beam_info = _caustic_beams(scene, settings, dim, timer, {o.surface for o in map_objects})
     if trace is not None:
         say(f"caustic beams: {len(trace.beams)} beams, {len(trace.caustics)} caustic polygons")
     with timer.stage("meshing"):
@@ -98,6 +104,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     direct = np.zeros((mesh.n_elements, 3))
     sources = []
     direct_cached = []
+    maps = None
     if scene.luminaires:
         from radiosity.transport.luminaires import make_sources
 
@@ -111,6 +118,13 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     # the light by way of mirrors and panes: the caustic polygons' exact element averages
     caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
     direct = direct + caustic  # the first shot: straight and by way of specular surfaces
+    if map_objects:
+        with timer.stage("illumination_maps"):
+            maps = imaps.first_shot(scene, mesh, sources, settings, map_objects)
+            on_map = np.where(ff.hidden[:, None], 0.0, maps.irradiance)  # none under furniture
+            direct += on_map  # first-shot light the solve reflects
+            caustic = caustic + on_map
+        say(f"illumination maps: {maps.record['rays']} rays, {maps.record['caustic_lm']:.1f} lm")
     emitters, emitter_info = _emitter_plan(scene, mesh, spec, settings)
     emit_direct = emit_caustic = None
     if emitters:
@@ -139,10 +153,12 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                                result=result, H=H, B=B)
             refinement = state.run(settings, _RefinementPasses(
                 scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client,
-                trace), say)
+                trace, maps=maps), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
             caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
+            if maps is not None:  # the refined elements' means of the same maps
+                caustic = caustic + np.where(ff.hidden[:, None], 0.0, maps.maps.element_irradiance(mesh))
             if daylight_info is not None:  # the daylight's pane part on the refined mesh
                 from radiosity.daylight.stage import first_shot
 
@@ -200,14 +216,18 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    + (["wallace_passes"] if "mirror_passes" in ff.stats else [])
                    + (["direct_light"] if sources else [])
                    + (["caustic_beams"] if trace is not None else [])
+                   + (["illumination_maps"] if maps is not None else [])
                    + (["emitter_light"] if emitters else [])
                    + (daylight_info["ran"] if daylight_info else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
                    "skipped": {**_skipped(scene, emitter_info, beam_info),
                                **(daylight_info["skipped"] if daylight_info else
-                                  {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"})}},
+                                  {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"}),
+                               **({} if maps is not None else {"illumination_maps": imaps.skip_reason(scene)})}},
         "timings": timer.stages,
     }
+    if maps is not None:
+        summary["illumination_maps"] = maps.record
     if daylight_info is not None:
         summary["daylight"] = {k: v for k, v in daylight_info.items() if k not in ("ran", "skipped")}
     sol = Solution(vertices=mesh.vertices, elem_corners=mesh.elem_corners, radiosity=B,
@@ -215,21 +235,23 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    normal=mesh.elem_normal, centroid=mesh.elem_centroid,
                    surface_id=mesh.elem_surface, material_id=mesh.elem_material,
                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
-                   caustic=caustic @ LUMINOUS)
+                   caustic=caustic @ LUMINOUS, maps=maps.maps if maps is not None else None)
     if trace is not None:
         sol.outputs["caustics.vtp"] = _caustics_writer(trace, sources)
     return sol
 
 
-def _caustic_beams(scene, settings, dim, timer):
+def _caustic_beams(scene, settings, dim, timer, absorbing=frozenset()):
     """Beam tracing of caustic polygons (radiosity.transport.beams) from the luminaires:
-    (BeamTrace or None, the summary's "caustic_beams" record)."""
+    (BeamTrace or None, the summary's "caustic_beams" record). ``absorbing``: surface indices
+    the beams take as occluders only (the illumination maps' objects)."""
     from radiosity.transport.beams import plan_beams
     from radiosity.transport.luminaires import make_sources
 
     sources = make_sources(scene, dim=dim) if scene.luminaires else []
     t0 = time.perf_counter()
-    trace, reason = plan_beams(scene, sources, settings.specular_depth, settings.specular_threshold)
+    trace, reason = plan_beams(scene, sources, settings.specular_depth, settings.specular_threshold,
+                               absorbing=absorbing)
     if trace is None:
         return None, {"method": "none", "reason": reason}
     timer.stages["caustic_beams"] = time.perf_counter() - t0
@@ -437,6 +459,7 @@ class _RefinementPasses:
     emit_m: np.ndarray
     client: object = None  # a dask client: the new rows run on its cluster, as the first rows did
     trace: object = None   # the caustic beams (radiosity.transport.beams.BeamTrace), or None
+    maps: object = None  # the illumination maps' MapsResult (their light on the new elements)
 
     def form_factors(self, sub):
         return compute_form_factors(sub, self.settings, backend=self.backend, workers=self.workers,
@@ -453,6 +476,8 @@ class _RefinementPasses:
             per, _ = _direct_per_source(sub, self.sources, hidden, False, None, self.spec)
             for src, h in zip(self.sources, per):
                 out += h[:, None] * src.scale[None, :]
+        if self.maps is not None:
+            out += np.where(hidden[:, None], 0.0, self.maps.maps.element_irradiance(sub))
         return out + _element_caustic(sub, self.trace, self.sources, hidden, Timer())
 
     def emitter_direct(self, sub, hidden):
@@ -499,6 +524,14 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
     from radiosity.results.export import file_writer
 
+    also = {}
+    if sol.maps is not None:  # the illumination maps at texel resolution, for display
+        from radiosity.results.map_display import vtp_writer
+        from radiosity.transport.illumination_maps import maps_writer
+
+        also["illumination_maps.npz"] = maps_writer(sol.maps)
+        also["illumination_maps.vtp"] = vtp_writer(sol.maps)  # the fine point array (ParaView)
+
     def write_vtp(tmp, run_id):
         t1 = time.perf_counter()
         file_writer(sol, ".vtp", run_id)(tmp)
@@ -506,7 +539,7 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
         if t_start is not None:
             sol.summary["timings"]["total"] = time.perf_counter() - t_start
 
-    sol.save(out_dir, also={"solution.vtp": write_vtp, **sol.outputs})
+    sol.save(out_dir, also={**also, "solution.vtp": write_vtp, **sol.outputs})
     stale = Path(out_dir) / "caustics.vtp"
     if "caustics.vtp" not in sol.outputs and stale.is_file():
         stale.unlink()  # an earlier run's caustic polygons are not this solution's

@@ -268,7 +268,12 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
     rays = SceneRays(sol, spec)
     visibility = rays.visibility()
     sources = make_sources(scene, dim=dim)
-    trace, _ = plan_beams(scene, sources, depth, threshold)  # the light by way of mirrors and panes
+    from radiosity.transport import illumination_maps as imaps
+
+    # glass solids and faceted mirrors are the illumination maps' (the beams see occluders there)
+    objects = imaps.map_objects(scene) if spec is not None and sources else []
+    trace, _ = plan_beams(scene, sources, depth, threshold,  # the light by way of mirrors and panes
+                          absorbing={o.surface for o in objects})
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
     from radiosity.transport.image_emitters import imaged_emitters
@@ -306,6 +311,14 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
                               indirect=indirect, shape=shape, index=index, axes=axes,
                               dropped=int(shape[0] * shape[1] - len(pts)), caustic=caustic,
                               unobstructed=daylight.unobstructed if scene.sky is not None else None))
+    if objects:  # each grid is a receiver with a map of its own, crossed by the maps' rays
+        from radiosity.scene.settings import Settings
+
+        texel = (settings.map_texel if settings is not None else
+                 float((sol.summary or {}).get("settings", {}).get("map_texel", Settings.__dataclass_fields__["map_texel"].default)))
+        for g, e in zip(out, imaps.grid_caustic(scene, [(g.points, g.axes) for g in out], texel,
+                                                 depth, dim=dim)):
+            g.caustic = g.caustic + e
     return out
 
 

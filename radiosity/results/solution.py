@@ -64,6 +64,9 @@ class Solution:
     #: files written with the solution set, not kept in solution.npz: {name: writer(tmp, run_id)}
     #: (OUT/caustics.vtp, radiosity.transport.caustic_output)
     outputs: dict = field(default_factory=dict, repr=False, compare=False)
+    #: the illumination maps at texel resolution (radiosity.transport.illumination_maps
+    #: IlluminationMaps, saved as illumination_maps.npz beside the solution) or None
+    maps: object = None
 
     ARRAYS = ("vertices", "elem_corners", "radiosity", "irradiance", "direct", "reflectance",
               "emittance", "area", "normal", "centroid", "surface_id", "material_id", "patch_id",
@@ -136,7 +139,9 @@ class Solution:
             except (ValueError, OSError) as exc:
                 raise InputError(npz, None, f"unreadable solution ({exc})") from None
             if summary.get("run_id") == run_id:
-                return cls(**arrays, summary=summary)
+                from radiosity.transport.illumination_maps import load_maps
+
+                return cls(**arrays, summary=summary, maps=load_maps(out, run_id))
             time.sleep(LOAD_RETRY_SECONDS)  # a writer is replacing the set: read it again
         raise InputError(js, "run_id", f"summary.json is not from the run that wrote {npz.name} "
                          "(solve again to write them as one set)")

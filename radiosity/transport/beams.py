@@ -39,6 +39,9 @@ from radiosity.scene.geometry import plane_frame, polygon_normal_area, to_plane
 from radiosity.transport.specular import DIFFUSE, MIRROR, PANE
 from raytrace.optics import fresnel
 
+#: the kind of a polygon that blocks beams but neither passes nor receives them
+ABSORB = -1
+
 #: specular events of a chain: a mirror's reflection, a pane passed, a pane's reflection
 EV_MIRROR, EV_TRANSMIT, EV_REFLECT = 0, 1, 2
 
@@ -156,20 +159,21 @@ class BeamTrace:
         return [c for c in self.caustics if c.receiver.index == index]
 
 
-def scene_beam_polygons(scene) -> list[Polygon]:
+def scene_beam_polygons(scene, absorbing=frozenset()) -> list[Polygon]:
     """The scene's polygons as `Polygon` records, in `radiosity.mesh.build.scene_polygons`
-    order, with each material's kind (the material rule of radiosity.transport.specular)."""
+    order, with each material's kind (the material rule of radiosity.transport.specular), or
+    `ABSORB` on the surfaces ``absorbing`` names."""
     from radiosity.mesh.build import scene_polygons
     from radiosity.transport.specular import material_kinds
 
     kind, spec, ior, tau = material_kinds(scene.materials)
     out = []
-    for i, (_, poly, mid) in enumerate(scene_polygons(scene)):
+    for i, (surface, poly, mid) in enumerate(scene_polygons(scene)):
         poly = np.asarray(poly, dtype=np.float64)
         n, _ = polygon_normal_area(poly)
         frame = plane_frame(poly, n)
         outline = shapely.make_valid(shapely.Polygon(to_plane(poly, frame)))
-        out.append(Polygon(i, poly, n, frame, outline, int(kind[mid]), float(spec[mid]),
+        out.append(Polygon(i, poly, n, frame, outline, ABSORB if surface in absorbing else int(kind[mid]), float(spec[mid]),
                            float(ior[mid]), float(tau[mid])))
     return out
 
@@ -194,7 +198,7 @@ def trace_beams(polygons: list[Polygon], sources: list, *, depth: int, threshold
     todo = []
     for li, src in enumerate(sources):
         for win in polygons:
-            if win.kind == DIFFUSE:
+            if win.kind in (DIFFUSE, ABSORB):
                 continue
             side = _side(src, win)
             if side == 0 or (win.kind == MIRROR and side < 0):  # a mirror's back reflects nothing
@@ -207,9 +211,9 @@ def trace_beams(polygons: list[Polygon], sources: list, *, depth: int, threshold
         beam = todo.pop()
         beams.append(beam)
         for poly, lit, front in _propagate(beam, scene):
-            if front and poly.kind != PANE:
+            if front and poly.kind not in (PANE, ABSORB):
                 caustics.append(Caustic(poly, lit, beam))
-            if beam.depth < depth and poly.kind != DIFFUSE and (front or poly.kind == PANE):
+            if beam.depth < depth and poly.kind not in (DIFFUSE, ABSORB) and (front or poly.kind == PANE):
                 todo += _spawn(beam, poly, lit, threshold)
     return BeamTrace(polygons, beams, caustics, len(sources), names)
 
@@ -461,9 +465,11 @@ def _polygonal(g, min_area: float):
     return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
 
 
-def plan_beams(scene, sources: list, depth: int, threshold: float):
+def plan_beams(scene, sources: list, depth: int, threshold: float, *, absorbing=frozenset()):
     """The scene's beam trace from ``sources`` (luminaires; the daylight's sun may be among
-    them as a `DirectionalSource`), or None with the reason it is not traced.
+    them as a `DirectionalSource`), or None with the reason it is not traced. ``absorbing``:
+    surface indices whose polygons only block beams, neither passing nor receiving them (glass
+    solids and faceted mirrors, whose light radiosity.transport.illumination_maps carries).
     Returns (BeamTrace or None, reason str or None)."""
     from radiosity.transport.specular import has_specular
 
@@ -473,4 +479,4 @@ def plan_beams(scene, sources: list, depth: int, threshold: float):
         return None, "no luminaires in the scene"
     if depth < 1:
         return None, "specular_depth is 0"
-    return trace_beams(scene_beam_polygons(scene), sources, depth=depth, threshold=threshold), None
+    return trace_beams(scene_beam_polygons(scene, absorbing), sources, depth=depth, threshold=threshold), None
