@@ -378,13 +378,13 @@ def test_pipeline_adds_the_maps_to_direct_caustic_and_grids(tmp_path):
     assert "illumination_maps" in sol.summary["stages"]["ran"]
     rec = sol.summary["illumination_maps"]
     floor = sol.surface_id == 0
-    # the solution carries the maps' flux on the floor as caustic, and as part of the direct light
+    # the solution carries the maps' flux on the floor as caustic (direct is straight light only)
     assert float(sol.caustic[floor] @ sol.area[floor]) == pytest.approx(rec["caustic_lm"], rel=1e-6)
     # under the ball the straight shadow rays are blocked: what lights it is the caustic alone
     below = floor & (np.hypot(sol.centroid[:, 0], sol.centroid[:, 1]) < 0.04)
     assert below.sum() == 4
-    straight = sol.direct[below, 1] - sol.caustic[below]
-    assert np.all(np.abs(straight) < 1e-6 * sol.caustic[below].max())
+    assert np.all(np.abs(sol.direct[below, 1]) < 1e-6 * sol.caustic[below].max())
+    assert sol.caustic[below].min() > 0
     assert sol.maps is not None and len(sol.maps.maps) == 1  # kept at texel resolution
     # ... and shown: the point cloud of the nodes carries the same flux, the glTF a texture
     import pygltflib
