@@ -355,6 +355,9 @@ def _skipped(scene, emitter_info=None) -> dict:
         skipped["direct_light"] = "no luminaires in the scene"
     from radiosity.transport.specular import has_specular
 
+    if getattr(scene, "medium", None) is not None:
+        skipped["medium"] = ("the radiosity solve does not model the participating medium: the render "
+                             "models it (transmittance, single and multiple scattering)")
     if not has_specular(scene.materials):
         skipped["specular_transfer"] = ("no mirror or pane in the scene (a glossy part rougher than "
                                         "the material rule's threshold is folded into the diffuse)")

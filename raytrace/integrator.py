@@ -130,6 +130,9 @@ class RenderSettings:
         diffuse radiance by the renderer's own transport, independent of the mesh there
     light_sampling : "all" (a shadow ray to the emitters and one to every point luminaire per
         hit) or "one" (one shadow ray per hit to a source chosen by flux), for direct="rays"
+    medium : `raytrace.medium.Medium` or None: every ray segment is attenuated by it and gathers
+        its in-scattered light (`raytrace.volume`); volume : `raytrace.volume.VolumeSettings`
+        or None (its defaults)
     """
 
     samples: int = 16
@@ -145,6 +148,8 @@ class RenderSettings:
     progress: bool = False
     light_sampling: str = "all"
     gather: bool = False
+    medium: object = None
+    volume: object = None
 
     def __post_init__(self):
         if int(self.samples) < 1:
@@ -196,7 +201,12 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     scatters = np.where(scene.transmittance.max(axis=1) > 0, 2,
                         np.where(scene.specular.max(axis=1) > 0, 1, 0)).astype(np.int8)
     image = np.zeros((npix, 3))
-    counts = {"camera": 0, "specular": 0, "shadow": 0, "gather": 0}
+    counts = {"camera": 0, "specular": 0, "shadow": 0, "gather": 0, "volume": 0}
+    vol = None
+    if settings.medium is not None:  # participating medium: raytrace.volume
+        from .volume import VolumeMarch
+
+        vol = VolumeMarch(scene, settings.medium, tracer, offset, settings.volume, settings.seed)
     gather = bool(settings.gather)
     # a folded material (diffuse_share < 1, see `raytrace.optics.bsdf`): a gathered path reads
     # its solution whole and does not draw its lobe
@@ -225,6 +235,11 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
             if depth:
                 counts["specular"] += len(ray)
             tri, t, back = tracer.intersect(o, d, tm if moving else None)
+            if vol is not None:  # in-scattered light along the segment; attenuate what lies beyond
+                L_in, T_seg, nr = vol.segment(o, d, t, np.random.default_rng([settings.seed, b0, depth]))
+                counts["volume"] += nr
+                splat(img, ray, n, weight, L_in, np.ones_like(L_in))
+                weight = np.ascontiguousarray(weight * T_seg)
             k = len(ray)
             p = np.empty((k, 3))
             nrm = np.empty((k, 3))
@@ -288,4 +303,6 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
              "mrays_per_s": total / seconds / 1e6 if seconds > 0 else 0.0,
              "samples": n, "resolution": [w, h], "direct": settings.direct,
              "sampler": settings.sampler}
+    if vol is not None:
+        stats["medium"] = vol.describe()
     return RenderResult(image=image.reshape(h, w, 3), stats=stats)

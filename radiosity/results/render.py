@@ -41,6 +41,9 @@ What the arrays hold (see `raytrace.integrator`)
   share scales the indirect part consistently.
 * Motion: a surface's ``motion`` (metres per unit shutter time) displaces its elements by
   ``motion * time`` over the view's shutter; the solution is the one at time 0.
+* A ``[medium]`` (`radiosity.scene.medium`): the render attenuates every ray segment and adds
+  the light scattered into it (`raytrace.volume`: single scattering by shadow rays, multiple
+  scattering from a volume photon map); the solution the surfaces show was solved without it.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
@@ -171,6 +174,26 @@ def direct_irradiance(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
     return H
 
 
+def volume_settings(scene):
+    """The `raytrace.volume.VolumeSettings` of a scene with a ``[medium]`` (None without one): the
+    volume photon count from ``[photons] volume`` where the scene gives it."""
+    if scene.medium is None:
+        return None
+    from raytrace.volume import VolumeSettings
+
+    count = getattr(scene.photons, "volume", None) if scene.photons is not None else None
+    return VolumeSettings() if count is None else VolumeSettings(photons=int(count))
+
+
+def medium_line(record: dict) -> str:
+    """One log line saying what the render modelled of the medium (`VolumeMarch.describe`)."""
+    vp = record.get("volume_photons") or {}
+    ms = f"multiple scattering from {vp.get('stored', 0)} volume photons" if vp else "no multiple scattering"
+    return (f"medium: sigma_a {record['sigma_a']}, sigma_s {record['sigma_s']} per m, g {record['g']:g}"
+            f"{'' if record['box'] is None else ', in a box'}: transmittance, single scattering "
+            f"(shadow rays), {ms} (the radiosity solve does not model the medium)")
+
+
 def camera_from_view(scene, view, index: int = 0):
     """The `raytrace.camera.Camera` of a `scene.View`."""
     from raytrace.camera import Camera
@@ -241,7 +264,8 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
     for v, cam in cameras:
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
-                                  max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth))
+                                  max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth),
+                                  medium=scene.medium, volume=volume_settings(scene))
         result = render(arrays, cam, settings)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
@@ -249,4 +273,6 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
             log(f"rendered {v.name}: {cam.width} x {cam.height}, {settings.samples} samples, "
                 f"{st['rays']['total'] / 1e6:.1f} M rays in {st['seconds']:.1f} s "
                 f"({st['mrays_per_s']:.1f} M rays/s)")
+            if "medium" in st:
+                log(medium_line(st["medium"]))
     return paths

@@ -155,6 +155,9 @@ def load_scene(path) -> Scene:
     grids = _read_grids(top, scale)
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
+    from radiosity.scene.medium import read_medium
+
+    medium = read_medium(top, scale)
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
@@ -163,7 +166,7 @@ def load_scene(path) -> Scene:
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit, referenced_files=files)
+                 length_unit=unit, referenced_files=files, medium=medium)
 
 
 def _read_materials(top: Table) -> list:

@@ -1,0 +1,241 @@
+"""Rays through a participating medium: what the renderer adds along every ray segment.
+
+For a ray from ``o`` along unit ``d`` to its hit at distance ``t`` (inf: a miss), the radiance
+that arrives at ``o`` is (Jensen and Christensen 1998, the volume rendering equation)
+
+    L(o, -d) = T(t) L_surface + int_0^t T(s) sigma_s L_i(o + s d, -d) ds,   T(s) = exp(-sigma_t s)
+
+(only the part of the segment inside the medium's box counts). `VolumeMarch.segment` returns
+both terms: the transmittance T(t) (the integrator multiplies the path weight by it, so the
+surface radiance, the solution's and the shadow-ray light, and every later bounce are
+attenuated) and the in-scattered radiance, the sum of
+
+* single scattering, by shadow rays to the lights: per sample a light is chosen as the renderer's
+  shadow rays choose it (`raytrace.lights.Lights`, by flux) and a point on it (an emitting
+  triangle by power, a point uniform on it); the distance s is drawn by *equiangular sampling*
+  toward that point (Kulla and Fajardo 2012: pdf = h / ((theta_b - theta_a) (h^2 + (s - Delta)^2)),
+  h the distance of the light point from the ray's line, which cancels the 1/r^2 of the light);
+  at x = o + s d one shadow ray to the light point carries ``sigma_s p(cos) I / r^2 T_shadow``
+  (a point luminaire: I its intensity toward x) or ``sigma_s p(cos) Le cos_y / r^2 T_shadow``
+  over the area pdf. Area emitters are sampled a second way, a direction from the phase
+  function and a ray to whatever emitter it meets, the two combined by the balance heuristic
+  (multiple importance sampling), so a medium next to a large emitter has bounded variance;
+* multiple scattering, from the volume photon map (`raytrace.volume_photons`): ``multiple``
+  stratified points along the segment, ``T(s) S(x)`` with S the map's in-scattered estimate,
+  times the segment length over the points. The map holds every scattering event except the
+  first after emission, so single and multiple scattering count each light path once.
+
+The surfaces' radiance comes from the radiosity solution, which does not model the medium: the
+medium changes what the camera sees, not the light on the surfaces (the volume photons do see
+the surfaces, so light reflected off a wall into the haze is in the map). Shadow rays of the
+medium see the scene at time 0 (motion blur does not move them).
+
+Units: metres, 1/m, cd/m2 (radiance), cd/m3 (S). This module imports nothing from `radiosity`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lights import Lights
+from .medium import Medium, miss_distance
+from .sampling import sample_triangle
+from .scene_arrays import RenderScene
+from .tracer import Tracer
+from .volume_photons import DEFAULT_K, VolumePhotonMap, trace_volume_photons
+
+#: where the light point lies closer than this to the ray's line (times the scene diagonal),
+#: equiangular sampling degenerates and the distance is drawn uniformly on the segment instead
+EQUIANGULAR_MIN_H = 1e-9
+
+
+@dataclass(frozen=True)
+class VolumeSettings:
+    """How the render samples a medium.
+
+    single : int, single-scattering samples (equiangular distance + shadow ray) per ray segment
+    multiple : int, points per ray segment that read the volume photon map (0: no multiple
+        scattering, single scattering only)
+    photons : int, photons shot for the volume map
+    k : int, nearest photons per estimate; max_radius : m or None (a tenth of the diagonal)
+    """
+
+    single: int = 1
+    multiple: int = 1
+    photons: int = 200_000
+    k: int = DEFAULT_K
+    max_radius: float | None = None
+
+    def __post_init__(self):
+        if int(self.single) < 0 or int(self.multiple) < 0 or int(self.photons) < 0 or int(self.k) < 1:
+            raise ValueError("single, multiple and photons must be >= 0 and k >= 1")
+
+
+def scene_bounds(scene: RenderScene) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (3,), hi (3,)) metres: the bounding box of the scene's triangles (over their motion)."""
+    if not len(scene.triangles):
+        return -np.ones(3), np.ones(3)
+    pts = np.concatenate([scene.triangles.reshape(-1, 3),
+                          (scene.triangles + scene.motion[:, None, :]).reshape(-1, 3)])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+class VolumeMarch:
+    """The medium of one render: the lights, the volume photon map and `segment`.
+
+    scene : RenderScene; medium : `Medium` (without a box it fills space; rays that miss end where they leave the
+    scene's bounding box);
+    tracer : the render's `Tracer`; offset : m, ray origins off surfaces; settings :
+    `VolumeSettings` or None; seed : int
+    """
+
+    def __init__(self, scene: RenderScene, medium: Medium, tracer: Tracer, offset: float,
+                 settings: VolumeSettings | None = None, seed: int = 0):
+        self.scene = scene
+        self.settings = settings or VolumeSettings()
+        self.bounds = scene_bounds(scene)
+        self.medium = medium
+        self.tracer = tracer
+        self.offset = float(offset)
+        self.lights = Lights(scene, "one")
+        # emitting triangle -> its row in the area group (-1: not an emitter), for the MIS pdf
+        self.light_row = np.full(len(scene.triangles), -1, dtype=np.int64)
+        self.light_row[self.lights.tri] = np.arange(self.lights.tri.size)
+        s = self.settings
+        self.map: VolumePhotonMap | None = None
+        if s.multiple and self.medium.scatters:
+            self.map = trace_volume_photons(scene, self.medium, int(s.photons), seed=seed, k=int(s.k),
+                                            max_radius=s.max_radius, tracer=tracer, offset=offset,
+                                            bounds=self.bounds)
+
+    def describe(self) -> dict:
+        """What the render modelled: the medium, the sampling and the map's counts."""
+        s = self.settings
+        return {**self.medium.describe(), "single_samples": int(s.single),
+                "multiple_points": int(s.multiple),
+                "volume_photons": None if self.map is None else dict(self.map.stats or {}, k=self.map.k,
+                                                                     max_radius=self.map.max_radius)}
+
+    # -----------------------------------------------------------------------------------------
+
+    def segment(self, o, d, t, rng: np.random.Generator):
+        """The medium along rays o (m, 3) m, unit d (m, 3), to their hits at t (m,) m (inf: miss).
+
+        Returns (L (m, 3) cd/m2 the in-scattered radiance arriving at o, T (m, 3) the
+        transmittance to the hit, rays (int) shadow and phase rays traced)."""
+        o = np.ascontiguousarray(o, dtype=np.float64)
+        d = np.ascontiguousarray(d, dtype=np.float64)
+        med = self.medium
+        t = miss_distance(o, d, t, *self.bounds)
+        t0, t1 = med.span(o, d, t)
+        T = np.exp(-np.maximum(t1 - t0, 0.0)[:, None] * med.sigma_t[None, :])
+        L = np.zeros((len(o), 3))
+        rays = 0
+        act = np.flatnonzero(t1 > t0)
+        if not act.size or not med.scatters:
+            return L, T, rays
+        s = self.settings
+        if s.single and self.lights.any:
+            for j in range(int(s.single)):
+                u = (j + rng.random(act.size)) / int(s.single)
+                add, nr = self._single(o[act], d[act], t0[act], t1[act], u, rng)
+                L[act] += add / int(s.single)
+                rays += nr
+        if self.map is not None and len(self.map):
+            m = int(s.multiple)
+            length = t1[act] - t0[act]
+            for j in range(m):
+                ss = (j + rng.random(act.size)) / m * length
+                x = o[act] + (t0[act] + ss)[:, None] * d[act]
+                S = self.map.in_scattered(x, d[act])
+                L[act] += np.exp(-ss[:, None] * med.sigma_t[None, :]) * S * (length / m)[:, None]
+        return L, T, rays
+
+    # -----------------------------------------------------------------------------------------
+
+    def _single(self, o, d, t0, t1, u, rng):
+        """Single scattering on segments [t0, t1] (one sample each, u (k,) the distance's
+        stratified number): (k, 3) cd/m2 and the rays traced."""
+        lights, scene, med = self.lights, self.scene, self.medium
+        k = len(o)
+        rays = 0
+        # the light and a point on it
+        uc = rng.random(k)
+        src = np.minimum(np.searchsorted(lights.choice_cdf, uc * lights.choice_cdf[-1], side="right"),
+                         len(lights.choice) - 1)
+        target = np.zeros((k, 3))
+        row = np.full(k, -1, dtype=np.int64)
+        area = np.flatnonzero(src == 0) if lights.tri.size else np.zeros(0, np.int64)
+        if area.size:
+            row[area] = np.minimum(np.searchsorted(lights.cdf, rng.random(area.size) * lights.cdf[-1],
+                                                   side="right"), lights.tri.size - 1)
+            tv = scene.triangles[lights.tri[row[area]]]
+            ua = rng.random((area.size, 2))
+            target[area] = sample_triangle(tv[:, 0], tv[:, 1], tv[:, 2], ua[:, 0], ua[:, 1])
+        for j, light in enumerate(lights.points, start=1):
+            target[src == j] = light.position
+        # equiangular distance toward the light point
+        delta = np.einsum("ij,ij->i", target - o, d)
+        foot = o + delta[:, None] * d
+        h = np.linalg.norm(target - foot, axis=1)
+        flat = h <= EQUIANGULAR_MIN_H * self.scene.diagonal
+        hs = np.where(flat, 1.0, h)
+        ta = np.arctan((t0 - delta) / hs)
+        tb = np.arctan((t1 - delta) / hs)
+        s_eq = delta + hs * np.tan(ta + u * (tb - ta))
+        pdf_eq = hs / np.maximum((tb - ta) * (hs * hs + (s_eq - delta) ** 2), 1e-300)
+        s_t = np.where(flat, t0 + u * (t1 - t0), np.clip(s_eq, t0, t1))
+        pdf = np.where(flat, 1.0 / np.maximum(t1 - t0, 1e-300), pdf_eq)
+        x = o + s_t[:, None] * d
+        # the weight of the point: T from the ray's entry, sigma_s, over the distance pdf
+        base = np.exp(-(s_t - t0)[:, None] * med.sigma_t[None, :]) * med.sigma_s[None, :] / pdf[:, None]
+        out = np.zeros((k, 3))
+        # shadow ray to the light point
+        w = target - x
+        r = np.linalg.norm(w, axis=1)
+        ok = r > 2.0 * self.offset
+        w = w / np.maximum(r, 1e-300)[:, None]
+        cos_ph = np.einsum("ij,ij->i", w, d)  # light travels along -w, leaves along -d
+        ph = med.phase(cos_ph)
+        contrib = np.zeros((k, 3))
+        for j, light in enumerate(lights.points, start=1):
+            sel = np.flatnonzero((src == j) & ok)
+            if sel.size:
+                I = light.intensity_toward(x[sel])
+                contrib[sel] = I / (r[sel] ** 2)[:, None] / lights.choice[j]
+        if area.size:
+            sel = area[ok[area]]
+            nrm = lights.normal[row[sel]]
+            cos_y = -np.einsum("ij,ij->i", w[sel], nrm)
+            front = cos_y > 0
+            sel, cos_y = sel[front], cos_y[front]
+            p_l = lights.choice[0] * lights.prob[row[sel]] / lights.area[row[sel]] * r[sel] ** 2 / cos_y
+            mis = p_l / (p_l + ph[sel])
+            contrib[sel] = scene.emitted[lights.tri[row[sel]]] / p_l[:, None] * mis[:, None]
+        lit = np.flatnonzero(np.any(contrib > 0, axis=1))
+        if lit.size:
+            tmax = r[lit] - 2.0 * self.offset
+            blocked = self.tracer.occluded(x[lit], w[lit], tmax)
+            rays += lit.size
+            lit = lit[~blocked]
+            out[lit] = contrib[lit] * ph[lit, None] * med.transmittance(x[lit], w[lit], r[lit])
+        # the phase-sampled direction, for the area emitters (MIS with the light sample above)
+        if lights.tri.size:
+            wp = med.phase_directions(d, rng.random((k, 2)))
+            tri, th, back = self.tracer.intersect(x, wp)
+            rays += k
+            rows = np.where(tri >= 0, self.light_row[np.maximum(tri, 0)], -1)
+            hit = np.flatnonzero((rows >= 0) & ~back)
+            if hit.size:
+                rw = rows[hit]
+                cos_y = -np.einsum("ij,ij->i", wp[hit], lights.normal[rw])
+                good = cos_y > 0
+                hit, rw, cos_y = hit[good], rw[good], cos_y[good]
+                ph_p = med.phase(np.einsum("ij,ij->i", wp[hit], d[hit]))
+                p_l = lights.choice[0] * lights.prob[rw] / lights.area[rw] * th[hit] ** 2 / cos_y
+                mis = ph_p / (p_l + ph_p)
+                Le = scene.emitted[lights.tri[rw]]
+                out[hit] += Le * mis[:, None] * med.transmittance(x[hit], wp[hit], th[hit])
+        return out * base, rays
