@@ -236,7 +236,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                 counts["specular"] += len(ray)
             tri, t, back = tracer.intersect(o, d, tm if moving else None)
             if vol is not None:  # in-scattered light along the segment; attenuate what lies beyond
-                L_in, T_seg, nr = vol.segment(o, d, t, np.random.default_rng([settings.seed, b0, depth]))
+                L_in, T_seg, nr = vol.segment(o, d, t, np.random.default_rng([settings.seed, b0, depth]),
+                                               ray, n)
                 counts["volume"] += nr
                 splat(img, ray, n, weight, L_in, np.ones_like(L_in))
                 weight = np.ascontiguousarray(weight * T_seg)

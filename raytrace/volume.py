@@ -120,8 +120,12 @@ class VolumeMarch:
 
     # -----------------------------------------------------------------------------------------
 
-    def segment(self, o, d, t, rng: np.random.Generator):
+    def segment(self, o, d, t, rng: np.random.Generator, sample=None, strata: int = 1):
         """The medium along rays o (m, 3) m, unit d (m, 3), to their hits at t (m,) m (inf: miss).
+        sample : (m,) int64 or None, the ray's sample id (pixel = sample // strata, its index in
+        the pixel = sample % strata): each ray's ``single`` distance samples (and ``multiple``
+        march points) take one stratum each of [0, 1), and the pixel's samples split every such
+        stratum further, in a random order per pixel (Cook's decorrelation of dimensions).
 
         Returns (L (m, 3) cd/m2 the in-scattered radiance arriving at o, T (m, 3) the
         transmittance to the hit, rays (int) shadow and phase rays traced)."""
@@ -137,9 +141,18 @@ class VolumeMarch:
         if not act.size or not med.scatters:
             return L, T, rays
         s = self.settings
+        strata = 1 if sample is None else max(1, int(strata))
+        cell = np.zeros(act.size)
+        if strata > 1:
+            sid = np.asarray(sample, dtype=np.int64)[act]
+            pix = sid // strata
+            p0 = pix.min()
+            perm = np.argsort(rng.random((pix.max() - p0 + 1, strata)), axis=1)
+            cell = perm[pix - p0, sid % strata].astype(np.float64)
         if s.single and self.lights.any:
-            for j in range(int(s.single)):
-                u = (j + rng.random(act.size)) / int(s.single)
+            ns = int(s.single)
+            for j in range(ns):
+                u = np.minimum((j + (cell + rng.random(act.size)) / strata) / ns, np.nextafter(1.0, 0.0))
                 add, nr = self._single(o[act], d[act], t0[act], t1[act], u, rng)
                 L[act] += add / int(s.single)
                 rays += nr
@@ -147,7 +160,7 @@ class VolumeMarch:
             m = int(s.multiple)
             length = t1[act] - t0[act]
             for j in range(m):
-                ss = (j + rng.random(act.size)) / m * length
+                ss = np.minimum((j + (cell + rng.random(act.size)) / strata) / m, 1.0) * length
                 x = o[act] + (t0[act] + ss)[:, None] * d[act]
                 S = self.map.in_scattered(x, d[act])
                 L[act] += np.exp(-ss[:, None] * med.sigma_t[None, :]) * S * (length / m)[:, None]
