@@ -22,7 +22,8 @@ attenuated) and the in-scattered radiance, the sum of
   (multiple importance sampling), so a medium next to a large emitter has bounded variance;
 * multiple scattering, from the volume photon map (`raytrace.volume_photons`): ``multiple``
   stratified points along the segment, ``T(s) S(x)`` with S the map's in-scattered estimate,
-  times the segment length over the points. The map holds every scattering event except the
+  times the segment length over the points; only ``map_rays`` of a pixel's samples (a random
+  choice per pixel) read the map, weighted by samples / map_rays (kd-tree lookups are the cost). The map holds every scattering event except the
   first after emission, so single and multiple scattering count each light path once.
 
 The surfaces' radiance comes from the radiosity solution, which does not model the medium: the
@@ -58,12 +59,15 @@ class VolumeSettings:
     single : int, single-scattering samples (equiangular distance + shadow ray) per ray segment
     multiple : int, points per ray segment that read the volume photon map (0: no multiple
         scattering, single scattering only)
+    map_rays : int, how many of a pixel's samples read the map (the others skip it and these
+        are weighted up: unbiased, and the map's light is smooth); 0: all of them
     photons : int, photons shot for the volume map
     k : int, nearest photons per estimate; max_radius : m or None (a tenth of the diagonal)
     """
 
     single: int = 1
     multiple: int = 1
+    map_rays: int = 4
     photons: int = 200_000
     k: int = DEFAULT_K
     max_radius: float | None = None
@@ -157,13 +161,18 @@ class VolumeMarch:
                 L[act] += add / int(s.single)
                 rays += nr
         if self.map is not None and len(self.map):
+            # the map's light is smooth: `map_rays` of a pixel's samples read it, weighted up
+            reads = min(strata, int(s.map_rays)) if int(s.map_rays) > 0 else strata
+            sel = np.flatnonzero(cell < reads)
+            a = act[sel]
             m = int(s.multiple)
-            length = t1[act] - t0[act]
+            length = t1[a] - t0[a]
+            scale = strata / reads
             for j in range(m):
-                ss = np.minimum((j + (cell + rng.random(act.size)) / strata) / m, 1.0) * length
-                x = o[act] + (t0[act] + ss)[:, None] * d[act]
-                S = self.map.in_scattered(x, d[act])
-                L[act] += np.exp(-ss[:, None] * med.sigma_t[None, :]) * S * (length / m)[:, None]
+                ss = np.minimum((j + (cell[sel] + rng.random(a.size)) / reads) / m, 1.0) * length
+                x = o[a] + (t0[a] + ss)[:, None] * d[a]
+                S = self.map.in_scattered(x, d[a])
+                L[a] += np.exp(-ss[:, None] * med.sigma_t[None, :]) * S * (scale * length / m)[:, None]
         return L, T, rays
 
     # -----------------------------------------------------------------------------------------

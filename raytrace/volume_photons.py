@@ -6,8 +6,9 @@ Tracing (`trace_volume_photons`)
 * Photons leave the emitters through the one emitter interface (`raytrace.emitters`:
   ``Emitter.sample``): the emitting triangles as one `AreaEmitter`, every point luminaire as its
   `PointEmitter`, the count per source in proportion to its luminous flux, each photon carrying
-  ``weight / count`` lm (the sample's weights have mean ``flux()``, so the photons of a source
-  carry its flux).
+  ``weight / draws`` lm (the sample's weights have mean ``flux()``, so the photons of a source
+  carry its flux; samples that carry nothing, a spotlight's outside its beam, are drawn again
+  until ``count`` photons carry light, and all draws count).
 * Along each ray to the next surface, `raytrace.medium.Medium.sample_flight` draws a free flight.
   At a scattering event the photon's power becomes ``power * weight`` (the scattered flux;
   ``albedo`` for a grey medium) and the photon is stored there with its travel direction -- unless
@@ -55,6 +56,9 @@ DEFAULT_K = 50
 DEFAULT_RADIUS = 0.1
 #: events (surface bounces and scatterings) after which a photon path is cut off
 MAX_EVENTS = 256
+#: emission stops drawing for a source after this many draws per photon asked of it (a source
+#: whose samples nearly all weigh 0)
+EMISSION_DRAWS = 64
 #: lookups per cKDTree query (memory: QUERY_CHUNK * k distances)
 QUERY_CHUNK = 1 << 16
 
@@ -147,11 +151,21 @@ def trace_volume_photons(scene: RenderScene, medium: Medium, photons: int, *, se
     shot = 0
     for emitter, flux, dims in sources:
         count = max(1, int(round(photons * flux / total)))
-        o, d, w = emitter.sample(rng.random((count, dims)))
-        o_l.append(o)
-        d_l.append(d)
-        p_l.append(w / count)
-        shot += count
+        # draw until `count` photons carry light (a spotlight's samples outside its beam weigh 0),
+        # each carrying weight / draws: still the source's flux on average
+        kept_o, kept_d, kept_w, draws, kept = [], [], [], 0, 0
+        while kept < count and draws < EMISSION_DRAWS * count:
+            o, d, w = emitter.sample(rng.random((count, dims)))
+            draws += count
+            nz = luminance(w) > 0
+            kept_o.append(o[nz])
+            kept_d.append(d[nz])
+            kept_w.append(w[nz])
+            kept += int(nz.sum())
+        o_l += kept_o
+        d_l += kept_d
+        p_l += [w / draws for w in kept_w]
+        shot += draws
     o = np.concatenate(o_l)
     d = np.concatenate(d_l)
     power = np.concatenate(p_l)
