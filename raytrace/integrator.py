@@ -259,7 +259,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                     E, nr = direct_irradiance(scene, lights, tracer, p[sel], nrm[sel],
                                               tm[sel] if moving else None,
                                               tables.lookup2(dim_light(depth), b0, rs),
-                                              tables.lookup1(dim_light(depth), b0, rs), offset)
+                                              tables.lookup1(dim_light(depth), b0, rs), offset,
+                                              transmittance=None if vol is None else vol.medium.transmittance)
                     counts["shadow"] += nr
                     splat(img, rs, n, np.ascontiguousarray(weight[sel]),
                           scene.diffuse[scene.material[tri[sel]]] / np.pi, E)

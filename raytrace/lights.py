@@ -220,13 +220,16 @@ class Lights:
 
 
 def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, time, u2, u1, offset,
-            omega_min: float = SOLID_ANGLE_SAMPLING):
+            omega_min: float = SOLID_ANGLE_SAMPLING, transmittance=None):
     """Direct irradiance at points p (m, 3) with unit normals n (m, 3) on their lit side, one
     shadow ray per point: u1 (m,) chooses the source (`Lights`) and, for the area group, the
     emitting triangle; u2 (m, 2) the point on it. An unbiased estimate of the irradiance from all
     sources.
 
-    time : (m,) or None (static). Returns (E (m, 3) lux, shadow rays traced).
+    time : (m,) or None (static); transmittance : None, or a callable (origins (k, 3), unit
+    directions (k, 3), lengths (k,)) -> (k, 3) that attenuates each unblocked shadow segment (a
+    participating medium: `raytrace.medium.Medium.transmittance`).
+    Returns (E (m, 3) lux, shadow rays traced).
     """
     m = len(p)
     E = np.zeros((m, 3))
@@ -266,7 +269,8 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
             blocked = tracer.occluded(origin[ok], dirs[ok], tmax[ok], None if time is None else tarr[area_rows[ok]])
             rays += ok.size
             ok = ok[~blocked]
-            E[area_rows[ok]] += contrib[ok] / pa
+            att = 1.0 if transmittance is None else transmittance(origin[ok], dirs[ok], tmax[ok])
+            E[area_rows[ok]] += contrib[ok] / pa * att
     for j, light in enumerate(lights.points, start=1):
         rows = np.arange(m) if src is None else np.flatnonzero(src == j)
         if not rows.size:
@@ -279,7 +283,8 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
                                       None if time is None else tarr[rows[ok]])
             rays += ok.size
             ok = ok[~blocked]
-            E[rows[ok]] += sr.irradiance[ok] / pick[j]
+            att = 1.0 if transmittance is None else transmittance(sr.origins[ok], sr.directions[ok], sr.tmax[ok])
+            E[rows[ok]] += sr.irradiance[ok] / pick[j] * att
     return E, rays
 
 

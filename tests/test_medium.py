@@ -181,6 +181,23 @@ def test_absorbing_medium_from_the_scene_file_in_centimetres(write_scene, tmp_pa
     assert any(line.startswith("medium:") for line in lines)
 
 
+def test_shadow_rays_of_direct_rays_are_attenuated_too():
+    """direct="rays": a floor (rho 0.5) under a 100 cd point source 1 m up, in pure absorption
+    (sigma_a 0.2 per m): L = rho / pi I cos / r^2 exp(-sigma_a (r + d)), r the light's distance,
+    d the eye's, at the regular sampler's 16 rays of each pixel (a point source: no noise)."""
+    light = PointEmitter(position=np.array([0, 0, 1.0]), table=Isotropic(100.0))
+    scene = quads_scene([rect(-2, 2, -2, 2, 0.0)], diffuse=0.5, point_lights=(light,))
+    cam = Camera(eye=[0, 0, 3], look_at=[0, 0, 0], up=[0, 1, 0], fov=60, resolution=(12, 12))
+    o, d = pixel_rays(cam, sub=4)  # the regular sampler's 16 rays per pixel
+    t = 3.0 / -d[..., 2]
+    x = o + t[..., None] * d
+    r = np.linalg.norm(x - light.position, axis=-1)
+    expected = (0.5 / math.pi * 100 * (1.0 / r) / r**2 * np.exp(-0.2 * (r + t))).mean(axis=-1)
+    img = Y(render(scene, cam, RenderSettings(samples=16, direct="rays", sampler="regular",
+                                              medium=Medium(sigma_a=0.2, sigma_s=0.0))).image)
+    np.testing.assert_allclose(img, expected, rtol=1e-3)  # ray offsets, float32 hits: 1e-4
+
+
 FURNACE = """
 [materials.w]
 reflectance = 0.5
