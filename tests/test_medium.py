@@ -332,3 +332,4 @@ def test_scene_without_a_medium_renders_as_before(write_scene):
     from radiosity.results.render import volume_settings
 
     assert volume_settings(scene) is None
+
