@@ -9,7 +9,8 @@ sigma_a = 0.005 per m, g = 0.6.
 
 Rows: no medium; the medium with single scattering only (equiangular distances + shadow rays);
 with the volume photon map too (its tracing and kd-tree build counted in the frame). Columns:
-seconds per frame, rays traced, the frame's mean luminance, its noise (the RMSE between two
+seconds per frame (wall clock, the mean of two seeds) and the CPU seconds of all threads, the volume map's build (photon
+tracing and kd-tree) within it, rays traced, the frame's mean luminance, its noise (the RMSE between two
 renders of different seeds over sqrt 2, relative to the mean luminance) and peak memory.
 
     python benchmarks/volume.py                # 960 x 540, 4 samples per pixel
@@ -97,21 +98,25 @@ def main():
     rows = []
     base = None
     for name, medium, vs in cases:
-        imgs, secs, rays = [], [], 0
+        imgs, secs, cpus, rays = [], [], [], 0
         for seed in (0, 1):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = render(scene, cam, RenderSettings(samples=args.samples, direct="rays", seed=seed,
                                                   medium=medium, volume=vs))
             secs.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
             imgs.append(r.image @ LUMINOUS)
             rays = r.stats["rays"]["total"]
         mean = float(np.mean(imgs[0]))
         noise = float(np.sqrt(np.mean((imgs[0] - imgs[1]) ** 2) / 2) / max(mean, 1e-300))
         t = float(np.mean(secs))
         base = t if base is None else base
-        rows.append([name, f"{t:.2f}", f"{t / base:.2f}", f"{rays / 1e6:.1f}", f"{mean:.3g}",
-                     f"{100 * noise:.1f} %", f"{peak_rss_mb():.0f}"])
-    table(["frame", "s / frame", "x baseline", "M rays", "mean Y cd/m2", "noise (rel. RMSE)", "peak MiB"],
+        vp = (r.stats.get("medium") or {}).get("volume_photons") or {}
+        build = vp.get("trace_seconds", 0.0) + vp.get("tree_seconds", 0.0)
+        rows.append([name, f"{t:.2f}", f"{np.mean(cpus):.2f}", f"{t / base:.2f}", f"{build:.2f}" if vp else "-",
+                     f"{rays / 1e6:.1f}", f"{mean:.3g}", f"{100 * noise:.1f} %", f"{peak_rss_mb():.0f}"])
+    table(["frame", "s / frame", "CPU s", "x baseline", "of which map build s", "M rays", "mean Y cd/m2",
+           "noise (rel. RMSE)", "peak MiB"],
           rows, title=f"Spotlight beam in haze, {res[0]} x {res[1]}, {args.samples} samples per pixel, "
                       "direct light by shadow rays")
 

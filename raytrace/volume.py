@@ -23,11 +23,13 @@ attenuated) and the in-scattered radiance, the sum of
 * multiple scattering, from the volume photon map (`raytrace.volume_photons`): ``multiple``
   stratified points along the segment, ``T(s) S(x)`` with S the map's in-scattered estimate,
   times the segment length over the points; only ``map_rays`` of a pixel's samples (a random
-  choice per pixel) read the map, weighted by samples / map_rays (kd-tree lookups are the cost). The map holds every scattering event except the
-  first after emission, so single and multiple scattering count each light path once.
+  choice per pixel) read the map, weighted by samples / map_rays (kd-tree lookups are the
+  cost). The map holds every scattering event except the first after emission, so single and
+  multiple scattering count each light path once.
 
 The surfaces' radiance comes from the radiosity solution, which does not model the medium: the
-medium changes what the camera sees, not the light on the surfaces (the volume photons do see
+medium changes what the camera sees and (``direct="rays"``) the direct light the shadow rays
+bring to the surfaces, not the solution's light on them (the volume photons do see
 the surfaces, so light reflected off a wall into the haze is in the map). Shadow rays of the
 medium see the scene at time 0 (motion blur does not move them).
 
@@ -67,7 +69,7 @@ class VolumeSettings:
 
     single: int = 1
     multiple: int = 1
-    map_rays: int = 4
+    map_rays: int = 1
     photons: int = 200_000
     k: int = DEFAULT_K
     max_radius: float | None = None

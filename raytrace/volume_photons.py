@@ -38,6 +38,7 @@ Units: metres, lm, cd/m3. This module imports nothing from `radiosity`.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,6 +133,7 @@ def trace_volume_photons(scene: RenderScene, medium: Medium, photons: int, *, se
     times the scene diagonal); offset : m, ray origins lifted off surfaces (None: `RAY_OFFSET`
     times the diagonal); bounds : (lo (3,), hi (3,)) m, where a photon that misses every surface
     leaves an unbounded medium (None: the triangles' bounding box). Returns a `VolumePhotonMap` (empty where nothing emits or scatters)."""
+    t_start = time.perf_counter()
     rng = np.random.default_rng([seed, 0x70686F74])
     diag = scene.diagonal
     radius = float(max_radius) if max_radius is not None else DEFAULT_RADIUS * diag
@@ -239,7 +241,10 @@ def trace_volume_photons(scene: RenderScene, medium: Medium, photons: int, *, se
         ok = luminance(power) > 0
         o, d, power, bounced = o[ok], d[ok], power[ok], bounced[ok]
     positions = np.concatenate(pos_s) if pos_s else np.zeros((0, 3))
-    return VolumePhotonMap(positions, np.concatenate(dir_s) if dir_s else np.zeros((0, 3)),
+    t_traced = time.perf_counter()
+    vmap = VolumePhotonMap(positions, np.concatenate(dir_s) if dir_s else np.zeros((0, 3)),
                            np.concatenate(pow_s) if pow_s else np.zeros((0, 3)), medium, int(k), radius,
-                           shot, {"stored": int(len(positions)), "emitted": int(shot),
-                                  "ray_events": int(events)})
+                           shot)
+    vmap.stats = {"stored": int(len(positions)), "emitted": int(shot), "ray_events": int(events),
+                  "trace_seconds": t_traced - t_start, "tree_seconds": time.perf_counter() - t_traced}
+    return vmap

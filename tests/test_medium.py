@@ -227,7 +227,8 @@ def test_furnace_filled_with_a_scattering_medium_keeps_E_over_1_minus_rho(write_
     equation with or without the medium, so every pixel shows it. Single scattering alone falls
     short by about 40 % here (the walls' reflected light and the medium's own light enter by
     the volume map), so the check fails without the map. Mean within 3 % (the map's noise is
-    shared by all pixels: about 1 % at 50000 photons)."""
+    shared by all pixels: about 1 % at 50000 photons); per pixel (one map read per pixel, the
+    default `map_rays`) a median deviation below 15 %."""
     from radiosity.results.render import camera_from_view, scene_arrays
 
     scene = load_scene(write_scene(FURNACE))
@@ -238,7 +239,7 @@ def test_furnace_filled_with_a_scattering_medium_keeps_E_over_1_minus_rho(write_
     full = Y(render(arrays, cam, RenderSettings(samples=8, medium=scene.medium,
                                                 volume=VolumeSettings(photons=50_000))).image)
     assert abs(full.mean() / expected - 1) < 0.03
-    assert np.median(np.abs(full / expected - 1)) < 0.1
+    assert np.median(np.abs(full / expected - 1)) < 0.15
     single = Y(render(arrays, cam, RenderSettings(samples=2, medium=scene.medium,
                                                   volume=VolumeSettings(multiple=0))).image)
     assert single.mean() / expected < 0.8
