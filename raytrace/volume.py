@@ -14,7 +14,9 @@ attenuated) and the in-scattered radiance, the sum of
   shadow rays choose it (`raytrace.lights.Lights`, by flux) and a point on it (an emitting
   triangle by power, a point uniform on it); the distance s is drawn by *equiangular sampling*
   toward that point (Kulla and Fajardo 2012: pdf = h / ((theta_b - theta_a) (h^2 + (s - Delta)^2)),
-  h the distance of the light point from the ray's line, which cancels the 1/r^2 of the light);
+  h the distance of the light point from the ray's line, which cancels the 1/r^2 of the light;
+  toward a point luminaire the angle theta is further drawn in proportion to its intensity,
+  tabulated over `INTENSITY_BINS` bins along the ray, so a spotlight's samples fall in its beam);
   at x = o + s d one shadow ray to the light point carries ``sigma_s p(cos) I / r^2 T_shadow``
   (a point luminaire: I its intensity toward x) or ``sigma_s p(cos) Le cos_y / r^2 T_shadow``
   over the area pdf. Area emitters are sampled a second way, a direction from the phase
@@ -44,11 +46,17 @@ import numpy as np
 
 from .lights import Lights
 from .medium import Medium, miss_distance
+from .optics.colour import LUMINOUS
 from .sampling import sample_triangle
 from .scene_arrays import RenderScene
 from .tracer import Tracer
 from .volume_photons import DEFAULT_K, VolumePhotonMap, trace_volume_photons
 
+#: bins of the equiangular variable over which a point luminaire's intensity is tabulated
+INTENSITY_BINS = 16
+#: the share of those samples drawn uniformly in the equiangular variable (a beam missed by the
+#: bins' centres is still sampled)
+INTENSITY_FLOOR = 0.1
 #: where the light point lies closer than this to the ray's line (times the scene diagonal),
 #: equiangular sampling degenerates and the distance is drawn uniformly on the segment instead
 EQUIANGULAR_MIN_H = 1e-9
@@ -208,8 +216,17 @@ class VolumeMarch:
         hs = np.where(flat, 1.0, h)
         ta = np.arctan((t0 - delta) / hs)
         tb = np.arctan((t1 - delta) / hs)
-        s_eq = delta + hs * np.tan(ta + u * (tb - ta))
-        pdf_eq = hs / np.maximum((tb - ta) * (hs * hs + (s_eq - delta) ** 2), 1e-300)
+        # the equiangular variable theta, uniform -- or, toward a point luminaire, tabulated by
+        # its intensity along the ray (a spotlight's beam): `INTENSITY_BINS` bins of theta, each
+        # drawn with probability (1 - INTENSITY_FLOOR) I_bin / sum I + INTENSITY_FLOOR / bins
+        frac, dens = u, np.ones(k)  # theta = ta + frac (tb - ta); dens: the pdf of frac
+        for j, light in enumerate(lights.points, start=1):
+            sel = np.flatnonzero(src == j)
+            if sel.size:
+                frac[sel], dens[sel] = _intensity_fractions(light, o[sel], d[sel], delta[sel], hs[sel],
+                                                            ta[sel], tb[sel], u[sel])
+        s_eq = delta + hs * np.tan(ta + frac * (tb - ta))
+        pdf_eq = dens * hs / np.maximum((tb - ta) * (hs * hs + (s_eq - delta) ** 2), 1e-300)
         s_t = np.where(flat, t0 + u * (t1 - t0), np.clip(s_eq, t0, t1))
         pdf = np.where(flat, 1.0 / np.maximum(t1 - t0, 1e-300), pdf_eq)
         x = o + s_t[:, None] * d
@@ -263,3 +280,25 @@ class VolumeMarch:
                 Le = scene.emitted[lights.tri[rw]]
                 out[hit] += Le * mis[:, None] * med.transmittance(x[hit], wp[hit], th[hit])
         return out * base, rays
+
+
+def _intensity_fractions(light, o, d, delta, h, ta, tb, u):
+    """Inverse-CDF sampling of the equiangular fraction (0 .. 1 across [ta, tb]) in proportion
+    to the luminaire's luminous intensity toward the bin centres, mixed with a uniform floor.
+    Returns (fraction (k,), its pdf (k,) per unit fraction)."""
+    k = len(o)
+    nb = INTENSITY_BINS
+    centres = (np.arange(nb) + 0.5) / nb
+    theta = ta[:, None] + centres[None, :] * (tb - ta)[:, None]
+    pts = o[:, None, :] + (delta[:, None] + h[:, None] * np.tan(theta))[..., None] * d[:, None, :]
+    I = np.maximum(light.intensity_toward(pts.reshape(-1, 3)) @ LUMINOUS, 0.0).reshape(k, nb)
+    tot = I.sum(axis=1, keepdims=True)
+    p = np.where(tot > 0, (1.0 - INTENSITY_FLOOR) * I / np.where(tot > 0, tot, 1.0) + INTENSITY_FLOOR / nb,
+                 1.0 / nb)
+    cdf = np.cumsum(p, axis=1)
+    cdf[:, -1] = 1.0
+    b = np.minimum((cdf < u[:, None]).sum(axis=1), nb - 1)
+    lo = np.where(b > 0, cdf[np.arange(k), np.maximum(b - 1, 0)], 0.0)
+    pb = p[np.arange(k), b]
+    within = np.clip((u - lo) / pb, 0.0, 1.0)
+    return (b + within) / nb, pb * nb

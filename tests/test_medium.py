@@ -245,8 +245,32 @@ def test_furnace_filled_with_a_scattering_medium_keeps_E_over_1_minus_rho(write_
     assert single.mean() / expected < 0.8
 
 
+def cone_cd(cos_nadir):
+    """400 cd within 15 degrees of the nadir (-z), a linear fade to 0 at 30 degrees."""
+    gamma = math.degrees(math.acos(min(1.0, max(-1.0, cos_nadir))))
+    return 400.0 * min(1.0, max(0.0, (30.0 - gamma) / 15.0))
+
+
+class Cone:
+    """`cone_cd` as a luminaire's intensity table."""
+
+    def intensity_dir(self, d):
+        gamma = np.degrees(np.arccos(np.clip(-np.asarray(d, float)[..., 2], -1, 1)))
+        return 400.0 * np.clip((30.0 - gamma) / 15.0, 0.0, 1.0)
+
+    def flux(self):
+        return integrate.quad(lambda g: 2 * math.pi * math.sin(g) * float(
+            self.intensity_dir(np.array([0, math.sin(g), -math.cos(g)]))), 0, math.radians(30))[0]
+
+
+def box_exit(o, d, lo, hi):
+    with np.errstate(divide="ignore"):
+        return np.min(np.where(d > 0, (hi - o) / d, np.where(d < 0, (lo - o) / d, np.inf)))
+
+
 def single_scattering_quadrature(o, d, t_hit, light, I, medium):
-    """sigma_s int_0^t exp(-sigma_t s) p(cos) I / r^2 exp(-sigma_t r) ds (luminous), scipy.quad."""
+    """sigma_s int_0^t exp(-sigma_t s) p(cos) I / r^2 exp(-sigma_t r) ds (luminous), scipy.quad;
+    I in cd, or a callable of the cosine from the nadir (-z) at the light -> cd."""
     ss, st = float(medium.sigma_s[0]), float(medium.sigma_t[0])
 
     def f(s):
@@ -254,11 +278,12 @@ def single_scattering_quadrature(o, d, t_hit, light, I, medium):
         w = light - x
         r = math.sqrt(w @ w)
         cos = float((w / r) @ d)  # light travels along -w, leaves toward the eye along -d
-        return ss * math.exp(-st * s) * float(medium.phase(cos)) * I / r**2 * math.exp(-st * r)
+        cd = I(w[2] / r) if callable(I) else I  # the light-to-x direction is -w / r
+        return ss * math.exp(-st * s) * float(medium.phase(cos)) * cd / r**2 * math.exp(-st * r)
 
     near = float((light - o) @ d)
     pts = [near] if 0 < near < t_hit else None
-    return integrate.quad(f, 0.0, t_hit, points=pts, limit=200)[0]
+    return integrate.quad(f, 0.0, t_hit, points=pts, limit=400)[0]
 
 
 def test_point_light_in_a_black_room_matches_the_single_scattering_integral():
@@ -280,15 +305,28 @@ def test_point_light_in_a_black_room_matches_the_single_scattering_integral():
     expected = np.zeros(o.shape[:2])
     for iy in range(o.shape[0]):
         for ix in range(o.shape[1]):
-            vals = []
-            for oo, dd in zip(o[iy, ix], d[iy, ix]):
-                with np.errstate(divide="ignore"):
-                    t_exit = np.min(np.where(dd > 0, (hi - oo) / dd, np.where(dd < 0, (lo - oo) / dd, np.inf)))
-                vals.append(single_scattering_quadrature(oo, dd, t_exit, light_pos, 100.0, medium))
-            expected[iy, ix] = np.mean(vals)
+            expected[iy, ix] = np.mean([single_scattering_quadrature(oo, dd, box_exit(oo, dd, lo, hi), light_pos, 100.0,
+                                                                     medium) for oo, dd in zip(o[iy, ix], d[iy, ix])])
     single = Y(render(scene, cam, RenderSettings(samples=16, sampler="regular", medium=medium,
                                                  volume=VolumeSettings(single=4, multiple=0))).image)
     np.testing.assert_allclose(single, expected, rtol=0.03)
+    # the same with a spotlight (the distance drawn by its intensity along the ray): the cone
+    # I = 400 cd within 15 degrees of the nadir, fading linearly to 0 at 30
+    spot = PointEmitter(position=light_pos, table=Cone())
+    sp_scene = quads_scene(room(lo, hi), point_lights=(spot,))
+    small = Camera(eye=[0.5, 0.6, 1.0], look_at=[2.0, 2.5, 0.8], up=[0, 0, 1], fov=70, resolution=(8, 6))
+    o, d = pixel_rays(small, sub=4)
+    expected = np.zeros(o.shape[:2])
+    for iy in range(o.shape[0]):
+        for ix in range(o.shape[1]):
+            expected[iy, ix] = np.mean([single_scattering_quadrature(oo, dd, box_exit(oo, dd, lo, hi), light_pos, cone_cd,
+                                                                     medium) for oo, dd in zip(o[iy, ix], d[iy, ix])])
+    beam = Y(render(sp_scene, small, RenderSettings(samples=16, sampler="regular", medium=medium,
+                                                    volume=VolumeSettings(single=4, multiple=0))).image)
+    assert abs(beam.mean() / expected.mean() - 1) < 0.02
+    lit = expected > 0.1 * expected.max()  # the pixels that see the beam (0 elsewhere, as rendered)
+    assert lit.sum() >= 16 and np.median(np.abs(beam[lit] / expected[lit] - 1)) < 0.03
+    assert np.all(beam[expected == 0] == 0)
     full = Y(render(scene, cam, RenderSettings(samples=4, medium=medium,
                                                volume=VolumeSettings(photons=50_000))).image)
     extra = full.mean() / single.mean() - 1
