@@ -372,3 +372,16 @@ def test_scene_without_a_medium_renders_as_before(write_scene):
 
     assert volume_settings(scene) is None
 
+
+
+def test_volume_photon_count_comes_from_the_photons_table(write_scene):
+    """`[photons] volume` (read by the photon-map module) sets the volume map's photon count."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from radiosity.results.render import volume_settings
+
+    scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n"))
+    assert volume_settings(scene) == VolumeSettings()
+    assert volume_settings(replace(scene, photons={"volume": 1234})).photons == 1234
+    assert volume_settings(replace(scene, photons=SimpleNamespace(volume=4321))).photons == 4321

@@ -181,7 +181,8 @@ def volume_settings(scene):
         return None
     from raytrace.volume import VolumeSettings
 
-    count = getattr(scene.photons, "volume", None) if scene.photons is not None else None
+    ph = scene.photons
+    count = ph.get("volume") if isinstance(ph, dict) else getattr(ph, "volume", None)
     return VolumeSettings() if count is None else VolumeSettings(photons=int(count))
 
 
