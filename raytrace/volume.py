@@ -54,6 +54,8 @@ from .volume_photons import DEFAULT_K, VolumePhotonMap, trace_volume_photons
 
 #: bins of the equiangular variable over which a point luminaire's intensity is tabulated
 INTENSITY_BINS = 16
+#: rays per call of the intensity tabulation
+INTENSITY_CHUNK = 1 << 16
 #: the share of those samples drawn uniformly in the equiangular variable (a beam missed by the
 #: bins' centres is still sampled)
 INTENSITY_FLOOR = 0.1
@@ -222,9 +224,9 @@ class VolumeMarch:
         frac, dens = u, np.ones(k)  # theta = ta + frac (tb - ta); dens: the pdf of frac
         for j, light in enumerate(lights.points, start=1):
             sel = np.flatnonzero(src == j)
-            if sel.size:
-                frac[sel], dens[sel] = _intensity_fractions(light, o[sel], d[sel], delta[sel], hs[sel],
-                                                            ta[sel], tb[sel], u[sel])
+            for c in range(0, sel.size, INTENSITY_CHUNK):  # bounded memory: chunk x bins points
+                q = sel[c:c + INTENSITY_CHUNK]
+                frac[q], dens[q] = _intensity_fractions(light, o[q], d[q], delta[q], hs[q], ta[q], tb[q], u[q])
         s_eq = delta + hs * np.tan(ta + frac * (tb - ta))
         pdf_eq = dens * hs / np.maximum((tb - ta) * (hs * hs + (s_eq - delta) ** 2), 1e-300)
         s_t = np.where(flat, t0 + u * (t1 - t0), np.clip(s_eq, t0, t1))
@@ -291,7 +293,12 @@ def _intensity_fractions(light, o, d, delta, h, ta, tb, u):
     centres = (np.arange(nb) + 0.5) / nb
     theta = ta[:, None] + centres[None, :] * (tb - ta)[:, None]
     pts = o[:, None, :] + (delta[:, None] + h[:, None] * np.tan(theta))[..., None] * d[:, None, :]
-    I = np.maximum(light.intensity_toward(pts.reshape(-1, 3)) @ LUMINOUS, 0.0).reshape(k, nb)
+    if hasattr(light, "candela"):  # a PointEmitter: its table toward unit directions (colour is a factor)
+        v = pts.reshape(-1, 3) - np.asarray(light.position, dtype=np.float64)
+        v /= np.maximum(np.linalg.norm(v, axis=1), 1e-300)[:, None]
+        I = np.maximum(light.candela(v), 0.0).reshape(k, nb)
+    else:
+        I = np.maximum(light.intensity_toward(pts.reshape(-1, 3)) @ LUMINOUS, 0.0).reshape(k, nb)
     tot = I.sum(axis=1, keepdims=True)
     p = np.where(tot > 0, (1.0 - INTENSITY_FLOOR) * I / np.where(tot > 0, tot, 1.0) + INTENSITY_FLOOR / nb,
                  1.0 / nb)
