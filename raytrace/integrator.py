@@ -158,6 +158,9 @@ class RenderSettings:
         trace the direct light themselves
     photons : `raytrace.photons.PhotonSettings` of the two-pass modes (counts, k, radius, final
         gather rays per hit, shadow photons); None: its defaults
+    medium : `raytrace.medium.Medium` or None: every ray segment is attenuated by it and gathers
+        its in-scattered light (`raytrace.volume`); volume : `raytrace.volume.VolumeSettings`
+        or None (its defaults)
     """
 
     samples: int = 16
@@ -175,6 +178,8 @@ class RenderSettings:
     gather: bool = False
     indirect: str = "solution"
     photons: object = None
+    medium: object = None
+    volume: object = None
 
     def __post_init__(self):
         if int(self.samples) < 1:
@@ -251,7 +256,12 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     scatters = np.where(scene.transmittance.max(axis=1) > 0, 2,
                         np.where(scene.specular.max(axis=1) > 0, 1, 0)).astype(np.int8)
     image = np.zeros((npix, 3))
-    counts = {"camera": 0, "specular": 0, "shadow": 0, "gather": 0}
+    counts = {"camera": 0, "specular": 0, "shadow": 0, "gather": 0, "volume": 0}
+    vol = None
+    if settings.medium is not None:  # participating medium: raytrace.volume
+        from .volume import VolumeMarch
+
+        vol = VolumeMarch(scene, settings.medium, tracer, offset, settings.volume, settings.seed)
     gather = bool(settings.gather) or two_pass
     vrad, erad = scene.vertex_radiance, scene.element_radiance
     if global_map is not None:  # photons: every diffuse read is the global map's, none the mesh's
@@ -287,6 +297,12 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
             if depth:
                 counts["specular"] += len(ray)
             tri, t, back = tracer.intersect(o, d, tm if moving else None)
+            if vol is not None:  # in-scattered light along the segment; attenuate what lies beyond
+                L_in, T_seg, nr = vol.segment(o, d, t, np.random.default_rng([settings.seed, b0, depth]),
+                                               ray, n)
+                counts["volume"] += nr
+                splat(img, ray, n, weight, L_in, np.ones_like(L_in))
+                weight = np.ascontiguousarray(weight * T_seg)
             if environment is not None:  # escaped paths see the sky and the ground
                 miss = np.flatnonzero(tri < 0)
                 if miss.size:
@@ -318,7 +334,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
                                               tm[sel] if moving else None,
                                               tables.lookup2(dim_light(depth), b0, rs),
                                               tables.lookup1(dim_light(depth), b0, rs), offset,
-                                              known=known)
+                                              known=known,
+                                              transmittance=None if vol is None else vol.medium.transmittance)
                     counts["shadow"] += nr
                     splat(img, rs, n, np.ascontiguousarray(weight[sel]),
                           scene.diffuse[scene.material[tri[sel]]] / np.pi, E)
@@ -369,6 +386,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
              "sampler": settings.sampler, "indirect": settings.indirect}
     if two_pass:
         stats["photons"] = photon_maps.stats
+    if vol is not None:
+        stats["medium"] = vol.describe()
     return RenderResult(image=image.reshape(h, w, 3), stats=stats)
 
 

@@ -220,7 +220,7 @@ class Lights:
 
 
 def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, time, u2, u1, offset,
-            omega_min: float = SOLID_ANGLE_SAMPLING, known=None):
+            omega_min: float = SOLID_ANGLE_SAMPLING, known=None, transmittance=None):
     """Direct irradiance at points p (m, 3) with unit normals n (m, 3) on their lit side, one
     shadow ray per point: u1 (m,) chooses the source (`Lights`) and, for the area group, the
     emitting triangle; u2 (m, 2) the point on it. An unbiased estimate of the irradiance from all
@@ -229,6 +229,9 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
     time : (m,) or None (static). known : (m, 1 + points) int8 or None, per point and source
     ([area group, point light 0, 1, ...]) 1 = visible, 0 = hidden, -1 = unknown: no shadow ray
     is traced where it is known (Jensen's shadow photons, `raytrace.photons.maps.ShadowMap`).
+    transmittance : None, or a callable (origins (k, 3), unit
+    directions (k, 3), lengths (k,)) -> (k, 3) that attenuates each unblocked shadow segment (a
+    participating medium: `raytrace.medium.Medium.transmittance`).
     Returns (E (m, 3) lux, shadow rays traced).
     """
     m = len(p)
@@ -271,7 +274,8 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
                                    None if known is None else known[area_rows[ok], 0])
             rays += nr
             ok = ok[~blocked]
-            E[area_rows[ok]] += contrib[ok] / pa
+            att = 1.0 if transmittance is None else transmittance(origin[ok], dirs[ok], tmax[ok])
+            E[area_rows[ok]] += contrib[ok] / pa * att
     for j, light in enumerate(lights.points, start=1):
         rows = np.arange(m) if src is None else np.flatnonzero(src == j)
         if not rows.size:
@@ -285,7 +289,8 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
                                    None if known is None else known[rows[ok], j])
             rays += nr
             ok = ok[~blocked]
-            E[rows[ok]] += sr.irradiance[ok] / pick[j]
+            att = 1.0 if transmittance is None else transmittance(sr.origins[ok], sr.directions[ok], sr.tmax[ok])
+            E[rows[ok]] += sr.irradiance[ok] / pick[j] * att
     return E, rays
 
 

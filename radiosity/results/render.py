@@ -57,6 +57,9 @@ What the arrays hold (see `raytrace.integrator`)
   the sky into a `raytrace.environment.Environment`), so the sky shows through windows; the
   sky's and sun's light on surfaces is in the solution (its first shot), the sun's disc is not
   drawn.
+* A ``[medium]`` (`radiosity.scene.medium`): the render attenuates every ray segment and adds
+  the light scattered into it (`raytrace.volume`: single scattering by shadow rays, multiple
+  scattering from a volume photon map); the solution the surfaces show was solved without it.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
@@ -188,6 +191,27 @@ def direct_irradiance(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
     return H
 
 
+def volume_settings(scene):
+    """The `raytrace.volume.VolumeSettings` of a scene with a ``[medium]`` (None without one): the
+    volume photon count from ``[photons] volume`` where the scene gives it."""
+    if scene.medium is None:
+        return None
+    from raytrace.volume import VolumeSettings
+
+    ph = scene.photons
+    count = ph.get("volume") if isinstance(ph, dict) else getattr(ph, "volume", None)
+    return VolumeSettings() if count is None else VolumeSettings(photons=int(count))
+
+
+def medium_line(record: dict) -> str:
+    """One log line saying what the render modelled of the medium (`VolumeMarch.describe`)."""
+    vp = record.get("volume_photons") or {}
+    ms = f"multiple scattering from {vp.get('stored', 0)} volume photons" if vp else "no multiple scattering"
+    return (f"medium: sigma_a {record['sigma_a']}, sigma_s {record['sigma_s']} per m, g {record['g']:g}"
+            f"{'' if record['box'] is None else ', in a box'}: transmittance, single scattering "
+            f"(shadow rays), {ms} (the radiosity solve does not model the medium)")
+
+
 def camera_from_view(scene, view, index: int = 0):
     """The `raytrace.camera.Camera` of a `scene.View`."""
     from raytrace.camera import Camera
@@ -286,7 +310,8 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
                                   max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth),
-                                  indirect=indirect, photons=psettings)
+                                  indirect=indirect, photons=psettings,
+                                  medium=scene.medium, volume=volume_settings(scene))
         result = render(arrays, cam, settings, photon_maps=maps, environment=environment)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
@@ -294,4 +319,6 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
             log(f"rendered {v.name}: {cam.width} x {cam.height}, {settings.samples} samples, "
                 f"{st['rays']['total'] / 1e6:.1f} M rays in {st['seconds']:.1f} s "
                 f"({st['mrays_per_s']:.1f} M rays/s)")
+            if "medium" in st:
+                log(medium_line(st["medium"]))
     return paths

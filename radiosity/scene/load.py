@@ -172,6 +172,9 @@ def load_scene(path, *, require_light: bool = True) -> Scene:
     sun = read_sun(Table(path, "sun", top.raw("sun")), site) if top.has("sun") else None
     sky = read_sky(Table(path, "sky", top.raw("sky")), site, up / np.linalg.norm(up),
                    sun.direct_normal_illuminance if sun is not None else 0.0) if top.has("sky") else None
+    from radiosity.scene.medium import read_medium
+
+    medium = read_medium(top, scale)
     top.finish()
 
     emitting = any(np.any(materials[i].emittance > 0) for s in surfaces for i in set(s.material_ids.tolist()))
@@ -181,7 +184,8 @@ def load_scene(path, *, require_light: bool = True) -> Scene:
     files = tuple(sorted({s.source for s in surfaces if s.source is not None}))
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
-                 length_unit=unit, referenced_files=files, photons=photons, site=site, sky=sky, sun=sun)
+                 length_unit=unit, referenced_files=files, photons=photons, site=site, sky=sky, sun=sun,
+                 medium=medium)
 
 
 def _read_materials(top: Table) -> list:
