@@ -65,7 +65,9 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     # glass solids and faceted mirrors: the illumination maps carry the luminaires' light by way
     # of them, so the beams take them as plain occluders
     map_objects = imaps.map_objects(scene) if scene.luminaires and has_specular(scene.materials) else []
-    trace, beam_info = _caustic_beams(scene, settings, dim, timer, {o.surface for o in map_objects})
+    trace, beam_info, beam_sources = _caustic_beams(scene, settings, dim, timer,
+                                                    {o.surface for o in map_objects})
+    sun_panes = not (trace is not None and beam_info.get("sun"))  # else the beams cast the sun through panes
     if trace is not None:
         say(f"caustic beams: {len(trace.beams)} beams, {len(trace.caustics)} caustic polygons")
     with timer.stage("meshing"):
@@ -116,7 +118,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
     # the light by way of mirrors and panes: the caustic polygons' exact element averages
-    caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
+    caustic = _element_caustic(mesh, trace, beam_sources, ff.hidden, timer)
     direct = direct + caustic  # the first shot: straight and by way of specular surfaces
     if map_objects:
         with timer.stage("illumination_maps"):
@@ -137,7 +139,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         from radiosity.daylight.stage import first_shot
 
         with timer.stage("daylight"):  # sky and sun (white): open gaps -> direct, panes -> caustic
-            dl_open, dl_caustic, daylight_info = first_shot(scene, mesh, spec, ff.hidden)
+            dl_open, dl_caustic, daylight_info = first_shot(scene, mesh, spec, ff.hidden, sun_panes=sun_panes)
             caustic = caustic + dl_caustic[:, None]
             direct = direct + (dl_open + dl_caustic)[:, None]
         say(f"daylight: {', '.join(daylight_info['ran']) or 'nothing above the horizon'}")
@@ -153,16 +155,16 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                                result=result, H=H, B=B)
             refinement = state.run(settings, _RefinementPasses(
                 scene, settings, spec, sources, emitters, backend, workers, gl, rho_m, emit_m, client,
-                trace, maps=maps), say)
+                trace, maps=maps, beam_sources=beam_sources, sun_panes=sun_panes), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
-            caustic = _element_caustic(mesh, trace, sources, ff.hidden, timer)
+            caustic = _element_caustic(mesh, trace, beam_sources, ff.hidden, timer)
             if maps is not None:  # the refined elements' means of the same maps
                 caustic = caustic + np.where(ff.hidden[:, None], 0.0, maps.maps.element_irradiance(mesh))
             if daylight_info is not None:  # the daylight's pane part on the refined mesh
                 from radiosity.daylight.stage import first_shot
 
-                caustic = caustic + first_shot(scene, mesh, spec, ff.hidden)[1][:, None]
+                caustic = caustic + first_shot(scene, mesh, spec, ff.hidden, sun_panes=sun_panes)[1][:, None]
             if emit_caustic is not None and refinement["elements_after"] != refinement["elements_before"]:
                 # the emitters' light by way of mirrors and panes on the refined elements
                 emit_caustic = _emitter_direct_cached(mesh, emitters, ff.hidden, use_cache, cache_folder)[1]
@@ -186,7 +188,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         caustic = caustic + emit_caustic
         emitter_info["caustic_lm"] = float((emit_caustic @ LUMINOUS * mesh.elem_area * ~ff.hidden).sum())
     if trace is not None:
-        beam_info["flux_lm"] = _caustic_flux(trace, sources)
+        beam_info["flux_lm"] = _caustic_flux(trace, beam_sources)
     if sources:
         balance["luminaires_lm"] = float(sum(s.flux() @ LUMINOUS for s in sources))  # emitters' lm
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
@@ -237,26 +239,30 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
                    caustic=caustic @ LUMINOUS, maps=maps.maps if maps is not None else None)
     if trace is not None:
-        sol.outputs["caustics.vtp"] = _caustics_writer(trace, sources)
+        sol.outputs["caustics.vtp"] = _caustics_writer(trace, beam_sources)
     return sol
 
 
 def _caustic_beams(scene, settings, dim, timer, absorbing=frozenset()):
-    """Beam tracing of caustic polygons (radiosity.transport.beams) from the luminaires:
-    (BeamTrace or None, the summary's "caustic_beams" record). ``absorbing``: surface indices
-    the beams take as occluders only (the illumination maps' objects)."""
-    from radiosity.transport.beams import plan_beams
+    """Beam tracing of caustic polygons (radiosity.transport.beams) from the luminaires and the
+    sun: (BeamTrace or None, the summary's "caustic_beams" record, the beams' sources: the
+    luminaires' `Source`s, then the sun's `DirectionalSource` where it is above the horizon).
+    ``absorbing``: surface indices the beams take as occluders only (the maps' objects)."""
+    from radiosity.transport.beams import plan_beams, sun_source
     from radiosity.transport.luminaires import make_sources
 
     sources = make_sources(scene, dim=dim) if scene.luminaires else []
+    sun = sun_source(scene)
+    sources = sources + ([sun] if sun is not None else [])
     t0 = time.perf_counter()
     trace, reason = plan_beams(scene, sources, settings.specular_depth, settings.specular_threshold,
                                absorbing=absorbing)
     if trace is None:
-        return None, {"method": "none", "reason": reason}
+        return None, {"method": "none", "reason": reason}, sources
     timer.stages["caustic_beams"] = time.perf_counter() - t0
     return trace, {"method": "beams", "beams": len(trace.beams), "polygons": len(trace.caustics),
-                   "depth": settings.specular_depth, "threshold": settings.specular_threshold}
+                   "depth": settings.specular_depth, "threshold": settings.specular_threshold,
+                   "sun": sun is not None}, sources
 
 
 def _element_caustic(mesh, trace, sources, hidden, timer) -> np.ndarray:
@@ -460,6 +466,8 @@ class _RefinementPasses:
     client: object = None  # a dask client: the new rows run on its cluster, as the first rows did
     trace: object = None   # the caustic beams (radiosity.transport.beams.BeamTrace), or None
     maps: object = None  # the illumination maps' MapsResult (their light on the new elements)
+    beam_sources: list = None  # the beams' sources (the luminaires, then the sun)
+    sun_panes: bool = True  # False: the beams cast the sun through panes, the daylight does not
 
     def form_factors(self, sub):
         return compute_form_factors(sub, self.settings, backend=self.backend, workers=self.workers,
@@ -471,14 +479,14 @@ class _RefinementPasses:
         if self.scene.sky is not None or self.scene.sun is not None:
             from radiosity.daylight.stage import refined
 
-            out += refined(sub, self.scene, self.spec, hidden)
+            out += refined(sub, self.scene, self.spec, hidden, sun_panes=self.sun_panes)
         if self.sources:
             per, _ = _direct_per_source(sub, self.sources, hidden, False, None, self.spec)
             for src, h in zip(self.sources, per):
                 out += h[:, None] * src.scale[None, :]
         if self.maps is not None:
             out += np.where(hidden[:, None], 0.0, self.maps.maps.element_irradiance(sub))
-        return out + _element_caustic(sub, self.trace, self.sources, hidden, Timer())
+        return out + _element_caustic(sub, self.trace, self.beam_sources or self.sources, hidden, Timer())
 
     def emitter_direct(self, sub, hidden):
         return _emitter_direct_cached(sub, self.emitters, hidden, False, None)[0]

@@ -411,6 +411,34 @@ def test_sun_through_the_roof_opening(tmp_path):
     np.testing.assert_allclose(df, 100 * expected / 60000, rtol=REL_TOL)
 
 
+def test_sun_through_a_glazed_roof_leaves_a_sharp_beam_traced_patch(tmp_path):
+    """The sun at 20 deg from the zenith through the glazed roof opening (2 x 1 m): the beam
+    tracer casts it (radiosity.transport.beams.sun_source), its patch's edges are imprinted into
+    the floor's mesh, so a floor element is either wholly in the patch, at E_dn cos T(theta)
+    (the slab's Fresnel T), or wholly outside it; the patch's flux is E_dn cos T times the
+    opening's area (black room, no sky)."""
+    from raytrace.optics.fresnel import slab
+
+    zs = math.radians(20.0)
+    s = [0.0, -math.sin(zs), math.cos(zs)]  # toward the sun: its light travels toward +y
+    extra = f"[site]\nsun_direction = {s}\nground_reflectance = 0.0\n[sun]\ndirect_normal_illuminance = 50000"
+    scene = _room(tmp_path, "roof", "", extra=extra, glazing=(0.9, 1.5))
+    sol = _solve(scene)
+    assert "caustic_beams" in sol.summary["stages"]["ran"] and sol.summary["caustic_beams"]["sun"]
+    floor = (sol.surface_id == 0) & ~sol.hidden
+    T = float(slab(math.cos(zs), 1.5, 0.9)[1])
+    e_patch = 50000 * math.cos(zs) * T
+    c = sol.caustic[floor]
+    lit = c > 1e-6 * e_patch
+    np.testing.assert_allclose(c[lit], e_patch, rtol=1e-6)  # no element half in the patch
+    assert float(sol.direct[floor].max()) < 1e-9  # the sun's light through glass is caustic
+    flux = float(c @ sol.area[floor])
+    assert flux == pytest.approx(e_patch * 2.0, rel=1e-6)
+    # the patch is the opening moved by 3 m tan(20 deg) toward +y, all of it on the floor
+    cen = (sol.centroid[floor][lit] * sol.area[floor][lit, None]).sum(axis=0) / sol.area[floor][lit].sum()
+    np.testing.assert_allclose(cen[:2], [2.0, 2.0 + 3.0 * math.tan(zs)], atol=1e-6)
+
+
 def test_ground_and_sun_on_an_unobstructed_vertical_plane(tmp_path):
     """Points outside the room facing away from it (-y): the uniform sky gives E_h / 2, the
     ground below the horizon rho_g (E_h + E_dn sin(alt)) / 2 (a Lambertian plane lit by sky

@@ -132,14 +132,16 @@ class Daylight:
     unobstructed: float
 
     def irradiance(self, points, normals, openings: Openings, n_rays: int, *,
-                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Sky plus sun at points: (through open gaps (m,) lux, through panes (m,) lux)."""
+                   seed: int = 0, sun_panes: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Sky plus sun at points: (through open gaps (m,) lux, through panes (m,) lux).
+        sun_panes False: the sun's light through panes is left out (the beam tracer casts it,
+        with sharp edges: radiosity.transport.beams.sun_source)."""
         from radiosity.daylight.sun import sun_irradiance
 
         open_, panes = sky_irradiance(points, normals, self.sky, openings, n_rays, seed=seed)
         if self.sun is not None:
             so, sp = sun_irradiance(points, normals, self.sun, openings, self.up)
-            open_, panes = open_ + so, panes + sp
+            open_, panes = open_ + so, panes + (sp if sun_panes else 0.0)
         return open_, panes
 
 
@@ -173,7 +175,7 @@ def scene_environment(scene):
 
 
 def element_daylight(mesh, daylight: Daylight, spec, hidden, *, per_side: int = 2,
-                     rays_per_point: int = ELEMENT_SKY_RAYS, seed: int = 0):
+                     rays_per_point: int = ELEMENT_SKY_RAYS, seed: int = 0, sun_panes: bool = True):
     """The daylight first shot on the elements: (through open gaps (ne,) lux, through panes
     (ne,) lux), each the mean over per_side^2 sample points of an element (points under a
     solid standing on the element left out, as `radiosity.transport.luminaires.element_direct`
@@ -186,7 +188,7 @@ def element_daylight(mesh, daylight: Daylight, spec, hidden, *, per_side: int = 
     pts, k = element_points(mesh, per_side)
     normals = np.repeat(mesh.elem_normal, k, axis=0)
     weights = uncovered_weights(pts, normals, openings.engine, openings.offset, k)
-    open_, panes = daylight.irradiance(pts, normals, openings, rays_per_point, seed=seed)
+    open_, panes = daylight.irradiance(pts, normals, openings, rays_per_point, seed=seed, sun_panes=sun_panes)
     skip = np.asarray(hidden, dtype=bool).copy()
     if openings.spec is not None:
         skip |= openings.spec.kind[mesh.elem_patch] == PANE

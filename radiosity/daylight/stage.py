@@ -12,7 +12,7 @@ import numpy as np
 from radiosity.daylight.sky_light import ELEMENT_SKY_RAYS, element_daylight, scene_daylight
 
 
-def first_shot(scene, mesh, spec, hidden, *, seed: int = 0):
+def first_shot(scene, mesh, spec, hidden, *, seed: int = 0, sun_panes: bool = True):
     """(open (ne,) lux, panes (ne,) lux, info dict) or None where the scene has no daylight.
 
     info : {"ran": [...], "skipped": {stage: reason}, "E_h_unobstructed": lux, "sky": {...},
@@ -21,7 +21,7 @@ def first_shot(scene, mesh, spec, hidden, *, seed: int = 0):
     daylight = scene_daylight(scene)
     if daylight is None:
         return None
-    open_, panes = element_daylight(mesh, daylight, spec, hidden, seed=seed)
+    open_, panes = element_daylight(mesh, daylight, spec, hidden, seed=seed, sun_panes=sun_panes)
     ran, skipped = [], {}
     if scene.sky is not None:
         ran.append("sky_light")
@@ -52,11 +52,11 @@ def first_shot(scene, mesh, spec, hidden, *, seed: int = 0):
     return open_, panes, info
 
 
-def refined(mesh, scene, spec, hidden):
+def refined(mesh, scene, spec, hidden, *, sun_panes: bool = True):
     """The daylight first shot of a refinement round's new elements, (ne, 3) lux: open + panes
     (the solve needs the total; `first_shot` on the final mesh splits it)."""
     daylight = scene_daylight(scene)
     if daylight is None:
         return np.zeros((mesh.n_elements, 3))
-    o, p = element_daylight(mesh, daylight, spec, hidden, seed=1)
+    o, p = element_daylight(mesh, daylight, spec, hidden, seed=1, sun_panes=sun_panes)
     return np.repeat((o + p)[:, None], 3, axis=1)

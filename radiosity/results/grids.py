@@ -272,7 +272,11 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
 
     # glass solids and faceted mirrors are the illumination maps' (the beams see occluders there)
     objects = imaps.map_objects(scene) if spec is not None and sources else []
-    trace, _ = plan_beams(scene, sources, depth, threshold,  # the light by way of mirrors and panes
+    from radiosity.transport.beams import sun_source
+
+    sun = sun_source(scene)  # the sun through panes and by way of mirrors is the beams' too
+    beam_sources = sources + ([sun] if sun is not None else [])
+    trace, _ = plan_beams(scene, beam_sources, depth, threshold,  # the light by way of mirrors and panes
                           absorbing={o.surface for o in objects})
     area, elem = element_emitter(sol.vertices, sol.elem_corners, sol.emittance, sol.hidden)
     samples = stratified_emitter_points(area, elem, sol.surface_id[elem])
@@ -301,8 +305,11 @@ def evaluate_grids(scene, sol: Solution, *, n_rays: int = 1024, dim: dict | None
             direct += point_irradiance(src, pts, normals, rays.engine, rays.offset)[:, None] * src.color
             if via is not None:
                 caustic += via[i][:, None] * src.color
+        if via is not None and sun is not None:
+            caustic += via[len(sources)][:, None]  # the sun's beams (white)
         if daylight is not None:
-            d_open, d_panes = daylight.irradiance(pts, normals, openings, sky_rays or max(n_rays, GRID_SKY_RAYS))
+            d_open, d_panes = daylight.irradiance(pts, normals, openings, sky_rays or max(n_rays, GRID_SKY_RAYS),
+                                                  sun_panes=not (trace is not None and sun is not None))
             direct += d_open[:, None]
             caustic += d_panes[:, None]  # the sky and the sun through panes (white)
         indirect = gather_indirect(pts, normals, sol, rays, n_rays, specular_depth=depth,

@@ -63,6 +63,11 @@ class DirectionalSource:
         object.__setattr__(self, "direction", d / np.linalg.norm(d))
         object.__setattr__(self, "color", np.asarray(self.color, dtype=np.float64))
 
+    @property
+    def scale(self) -> np.ndarray:
+        """(3,) the multiplier of its white caustic light (as a luminaire's `Source.scale`)."""
+        return self.color
+
     def mirrored(self, plane_point, plane_normal) -> "DirectionalSource":
         """The source seen in a plane mirror: its direction reflected (plane_point unused)."""
         n = np.asarray(plane_normal, dtype=np.float64)
@@ -465,6 +470,18 @@ def _polygonal(g, min_area: float):
     return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
 
 
+def sun_source(scene) -> DirectionalSource | None:
+    """The scene's ``[sun]`` as a beam source (its light through panes and by way of mirrors
+    is the beams'), or None: no sun, or below the horizon."""
+    sun = getattr(scene, "sun", None)
+    if sun is None:
+        return None
+    toward = np.asarray(sun.direction, dtype=np.float64)
+    if float(toward @ np.asarray(scene.up, dtype=np.float64)) <= 0 or sun.direct_normal_illuminance <= 0:
+        return None
+    return DirectionalSource(direction=-toward, normal_illuminance=float(sun.direct_normal_illuminance))
+
+
 def plan_beams(scene, sources: list, depth: int, threshold: float, *, absorbing=frozenset()):
     """The scene's beam trace from ``sources`` (luminaires; the daylight's sun may be among
     them as a `DirectionalSource`), or None with the reason it is not traced. ``absorbing``:
@@ -476,7 +493,7 @@ def plan_beams(scene, sources: list, depth: int, threshold: float, *, absorbing=
     if not has_specular(scene.materials):
         return None, "no mirror or pane in the scene"
     if not sources:
-        return None, "no luminaires in the scene"
+        return None, "no luminaire or sun in the scene"
     if depth < 1:
         return None, "specular_depth is 0"
     return trace_beams(scene_beam_polygons(scene, absorbing), sources, depth=depth, threshold=threshold), None
