@@ -38,7 +38,7 @@ def _value(placeholder: str | None, action) -> list[str]:
         return []
     if action.choices:
         choice = placeholder.split("|")[0] if placeholder else None
-        return [choice if choice in action.choices else list(action.choices)[0]]
+        return [str(choice if choice in map(str, action.choices) else list(action.choices)[0])]
     if action.type in (int, float):
         return ["2"]
     return [placeholder or "x"]
@@ -50,7 +50,8 @@ def _subparsers(parser):
 
 
 POSITIONAL = {"solve": ["s.toml"], "analyze": ["s.toml"], "batch": ["a.toml", "b.toml"],
-              "render": ["s.toml"], "view": ["s.toml"], "export": ["out"]}
+              "render": ["s.toml"], "view": ["s.toml"], "export": ["out"],
+              "annual": ["s.toml", "--weather", "w.epw"], "report": ["out"]}
 
 
 def test_readme_lists_options_for_every_command():
