@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.scene.exchange.materials import ImportedMaterial
+from radiosity.scene.model import Material
 
 GLTF_SUFFIXES = (".gltf", ".glb")
 #: gamma steps (deg) of the candela table a spot light becomes
@@ -62,7 +62,7 @@ def _document(file: Path):
 
 
 def gltf_materials(file: Path) -> dict:
-    """{name: ImportedMaterial} of the file's materials."""
+    """{name: Material} of the file's materials."""
     doc = _document(file)
     out = {}
     for i, m in enumerate(doc.materials or []):
@@ -79,9 +79,9 @@ def gltf_materials(file: Path) -> dict:
         vals = np.concatenate([base, emissive, [metal, rough, strength]])
         if not np.all(np.isfinite(vals)):
             raise GltfError(f"material '{name}' has a non-finite factor")
-        out[name] = ImportedMaterial(name=name, reflectance=base * (1 - metal), specular=base * metal,
-                                     transmittance=np.zeros(3), emittance=math.pi * emissive * strength,
-                                     roughness=min(max(rough, 0.0), 1.0))
+        out[name] = Material(name=name, reflectance=base * (1 - metal), specular=base * metal,
+                             transmittance=np.zeros(3), emittance=math.pi * emissive * strength,
+                             roughness=min(max(rough, 0.0), 1.0))
     return out
 
 

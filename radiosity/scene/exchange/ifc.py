@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.scene.exchange.materials import ImportedMaterial
+from radiosity.scene.model import Material
 from raytrace.optics.colour import LUMINOUS
 
 #: metres: an element belongs to a space when its bounds come this close to the space's
@@ -62,7 +62,7 @@ class IfcSpace:
 @dataclass(frozen=True)
 class IfcScene:
     """polygons : list of (3, 3) float64 triangles, metres; material_names : one per triangle;
-    materials : {name: ImportedMaterial} the styles define; spaces : list of IfcSpace."""
+    materials : {name: radiosity.scene.model.Material, unchecked} the styles define; spaces : list of IfcSpace."""
 
     polygons: list
     material_names: list
@@ -191,22 +191,24 @@ def _table_name(p, table: dict, util):
 
 
 def _style_material(p, style):
-    """(name, ImportedMaterial) from a face's surface style; the default grey under the class's
+    """(name, Material) from a face's surface style; the default grey under the class's
     name where the element has no style of its own (ifcopenshell then names the style after the
     class, or 'DefaultMaterial', with no transparency)."""
     cls = p.is_a()
     if style is None or style.name in (cls, "DefaultMaterial") or not math.isfinite(style.transparency):
         zero = np.zeros(3)
-        return cls, ImportedMaterial(cls, np.full(3, DEFAULT_REFLECTANCE), zero, zero, zero)
+        return cls, Material(name=cls, reflectance=np.full(3, DEFAULT_REFLECTANCE), specular=zero,
+                             transmittance=zero, emittance=zero)
     rgb = np.array(style.diffuse.components, dtype=np.float64)
     y = float(np.clip(rgb @ LUMINOUS, 0.0, 0.95))
     t = float(style.transparency)
     zero = np.zeros(3)
     if t > 0:
         name = f"{cls}:glass {t:g}"
-        return name, ImportedMaterial(name, zero, zero, np.full(3, min(t, 1.0)), zero, ior=1.5)
+        return name, Material(name=name, reflectance=zero, specular=zero, transmittance=np.full(3, min(t, 1.0)),
+                              emittance=zero, ior=1.5)
     name = f"{cls}:grey {y:.3f}"
-    return name, ImportedMaterial(name, np.full(3, y), zero, zero, zero)
+    return name, Material(name=name, reflectance=np.full(3, y), specular=zero, transmittance=zero, emittance=zero)
 
 
 def _one_side(tris: np.ndarray, sel: np.ndarray) -> np.ndarray:

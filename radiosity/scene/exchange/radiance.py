@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.scene.exchange.materials import ImportedMaterial
+from radiosity.scene.model import Material
 
 #: facets around a full circle when a ring, sphere, cylinder or cone is tessellated
 SEGMENTS = 24
@@ -61,7 +61,7 @@ class RadianceError(ValueError):
 @dataclass(frozen=True)
 class RadianceScene:
     """polygons : list of (k, 3) float64, metres; material_names : one per polygon;
-    materials : {name: ImportedMaterial} of every material the file defines and uses."""
+    materials : {name: radiosity.scene.model.Material, unchecked} of every material the file defines and uses."""
 
     polygons: list
     material_names: list
@@ -244,7 +244,7 @@ def _radiance_env(where) -> dict:
 
 
 def _material_of(p: _Primitive, defs: dict, skip: set):
-    """The ImportedMaterial a primitive's modifier names (following aliases and skipped
+    """The Material a primitive's modifier names (following aliases and skipped
     patterns), or None for ``void``."""
     name = p.modifier
     seen = set()
@@ -266,7 +266,7 @@ def _material_of(p: _Primitive, defs: dict, skip: set):
         return _material(d, defs, skip)
 
 
-def _material(d: _Primitive, defs: dict, skip: set) -> ImportedMaterial:
+def _material(d: _Primitive, defs: dict, skip: set) -> Material:
     if d.modifier != "void" and not _skipped_chain(d.modifier, defs, skip):
         mod = defs.get(d.modifier)
         kind = mod.type if mod is not None else "undefined"
@@ -284,20 +284,22 @@ def _material(d: _Primitive, defs: dict, skip: set) -> ImportedMaterial:
         rgb = need(5, "red green blue specularity roughness")
         spec, rough = r[3], r[4]
         specular = rgb * spec if d.type == "metal" else np.full(3, spec)
-        return ImportedMaterial(d.name, rgb * (1 - spec), specular, zero, zero, roughness=float(min(max(rough, 0), 1)))
+        return Material(name=d.name, reflectance=rgb * (1 - spec), specular=specular, transmittance=zero,
+                        emittance=zero, roughness=float(min(max(rough, 0), 1)))
     if d.type == "trans":
         rgb = need(7, "red green blue specularity roughness transmissivity transmitted-specular")
         if r[5] > 0:
             raise RadianceError(d.where, f"trans '{d.name}' transmits {r[5]:g}: diffuse transmission is "
                                 "not modelled (a pane is glass; add skip = [\"trans\"])")
-        return ImportedMaterial(d.name, rgb * (1 - r[3]), np.full(3, r[3]), zero, zero, roughness=float(min(max(r[4], 0), 1)))
+        return Material(name=d.name, reflectance=rgb * (1 - r[3]), specular=np.full(3, r[3]), transmittance=zero,
+                        emittance=zero, roughness=float(min(max(r[4], 0), 1)))
     if d.type == "glass":
         rgb = need(3, "red green blue transmissivity")
         ior = r[3] if len(r) >= 4 else GLASS_IOR
-        return ImportedMaterial(d.name, zero, zero, rgb, zero, ior=float(ior))
+        return Material(name=d.name, reflectance=zero, specular=zero, transmittance=rgb, emittance=zero, ior=float(ior))
     if d.type == "mirror":
         rgb = need(3, "red green blue reflectance")
-        return ImportedMaterial(d.name, zero, rgb, zero, zero)
+        return Material(name=d.name, reflectance=zero, specular=rgb, transmittance=zero, emittance=zero)
     if d.type in ("light", "glow", "illum"):
         rgb = need(3, "red green blue radiance")
         emittance = math.pi * EFFICACY * rgb
@@ -306,7 +308,7 @@ def _material(d: _Primitive, defs: dict, skip: set) -> ImportedMaterial:
             alt = defs.get(d.strings[0])
             if alt is not None and alt.type in MATERIALS and alt.type not in ("light", "glow", "illum"):
                 reflectance = _material(alt, defs, skip).reflectance
-        return ImportedMaterial(d.name, reflectance, zero, zero, emittance)
+        return Material(name=d.name, reflectance=reflectance, specular=zero, transmittance=zero, emittance=emittance)
     raise RadianceError(d.where, f"'{d.type}' is not a material this tool maps")
 
 

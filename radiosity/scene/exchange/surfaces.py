@@ -2,7 +2,8 @@
 (`radiosity.scene.exchange.radiance`) and ``ifc = "building.ifc"``
 (`radiosity.scene.exchange.ifc`).
 
-An imported file brings its own materials. A name the scene's ``[materials]`` defines (after the
+An imported file brings its own materials (`radiosity.scene.model.Material`s as the file states
+them, unchecked until here). A name the scene's ``[materials]`` defines (after the
 entry's ``materials = { FILE_NAME = "scene name" }`` renaming) takes the scene's definition; any
 other becomes a scene material of the file's values, checked by the same rules as a
 ``[materials]`` entry, so a bad value is an error naming the file and where in it.
