@@ -426,7 +426,8 @@ def test_scene_without_glass_or_facets_skips_the_maps(tmp_path):
 def test_single_planar_mirror_handed_to_the_maps_matches_its_image_source(tmp_path):
     """A mirror square 0.2 x 0.2 m at z = 1 facing down, a 100 cd source 0.5 m under it: the
     floor's map against the image source at z = 1.5, I s cos / d^2, on rings inside the patch
-    of reflected light (|x|, |y| < 0.3 m)."""
+    of reflected light (|x|, |y| < 0.3 m), and against the beam tracer's caustic polygon on the
+    same rings (the same mirror handed to either method): within 2 %."""
     (tmp_path / "scene.toml").write_text(f"""
 [materials.floor]
 reflectance = 0.5
@@ -465,6 +466,16 @@ map_texel = 0.005
     got = np.array([floor.sample(p)[:, 1].mean() for p in rings])
     err = np.abs(got / np.array(ref) - 1)
     assert np.all(err < 0.02), (got, ref, err)
+    from radiosity import tolerances
+    from radiosity.transport.beams import caustic_at_points, plan_beams
+    from raytrace.intersect import Intersector
+
+    trace, _ = plan_beams(scene, make_sources(scene), 1, 1e-3)
+    engine = Intersector(tris)
+    beams = np.array([caustic_at_points(trace, p, np.tile([0.0, 0.0, 1.0], (len(p), 1)), engine,
+                                        tolerances.SURFACE_OFFSET)[0].mean() for p in rings])
+    np.testing.assert_allclose(beams, ref, rtol=1e-6)  # the beams are exact here
+    assert np.all(np.abs(got / beams - 1) < 0.02), (got, beams)
 
 
 def test_a_texel_too_small_is_a_one_line_input_error(tmp_path):
