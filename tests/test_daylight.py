@@ -439,6 +439,31 @@ def test_sun_through_a_glazed_roof_leaves_a_sharp_beam_traced_patch(tmp_path):
     np.testing.assert_allclose(cen[:2], [2.0, 2.0 + 3.0 * math.tan(zs)], atol=1e-6)
 
 
+def test_sunny_sample_room_passes_the_suns_flux_through_both_panes():
+    """sample_rooms/daylit_office/sunny.toml (the sun at 37.8 deg altitude through the south
+    facade and the roof light): the flux of the sun's caustic polygons inside is, by energy
+    conservation, E_dn x sum over the panes of A |cos| T(theta) (nothing shades the glass from
+    outside). The carried beams of this room once left line fragments beside their areas."""
+    from pathlib import Path
+
+    from raytrace.optics.fresnel import slab
+
+    root = Path(__file__).resolve().parents[1] / "sample_rooms" / "daylit_office"
+    scene = load_scene(root / "sunny.toml")
+    sol = solve_scene(scene, scene_settings(scene, preset="draft"), use_cache=False)
+    rec = sol.summary["caustic_beams"]
+    assert rec["sun"] and rec["polygons"] > 0
+    s = scene.sun.direction
+    e_dn = scene.sun.direct_normal_illuminance
+    expected = 0.0
+    for poly, n_out in ((np.array([[0.6, 0, 0.9], [5.4, 0, 2.4]]), np.array([0, -1.0, 0])),
+                        (np.array([[3.8, 2.4, 3], [5, 3.6, 3]]), np.array([0, 0, 1.0]))):
+        area = float(np.prod([d for d in np.ptp(poly, axis=0) if d > 0]))
+        cos = float(s @ n_out)
+        expected += e_dn * area * cos * float(slab(cos, 1.52, 0.9)[1])
+    assert rec["flux_lm"] == pytest.approx(expected, rel=2e-3)
+
+
 def test_ground_and_sun_on_an_unobstructed_vertical_plane(tmp_path):
     """Points outside the room facing away from it (-y): the uniform sky gives E_h / 2, the
     ground below the horizon rho_g (E_h + E_dn sin(alt)) / 2 (a Lambertian plane lit by sky

@@ -396,7 +396,11 @@ def _propagate(beam: Beam, scene):
         lit = _polygonal(s.difference(shapely.union_all(front)) if front else s, min_area)
         if lit is None:
             continue
-        yield p, _carry(src, lit, win, p), _side(src, p) > 0
+        # carried onto p's plane, make_valid may leave lines beside the area (a sliver folded
+        # flat): only the polygonal part lands
+        landed = _polygonal(_carry(src, lit, win, p), tolerances.BEAM_SLIVER_AREA * p.outline.area)
+        if landed is not None:
+            yield p, landed, _side(src, p) > 0
 
 
 def _distance(src, poly: Polygon, Y: np.ndarray) -> float:
