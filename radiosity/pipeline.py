@@ -15,6 +15,8 @@ from radiosity.mesh.budget import check_budget
 from radiosity.mesh.build import build_mesh
 from radiosity.scene.settings import Settings, resolve_settings
 from radiosity.results.solution import Solution
+from radiosity.transport.caustic_stage import (caustic_flux_lm, caustics_writer, element_caustic_light,
+                                              trace_caustic_beams)
 from radiosity.transport.solve import energy_balance, gather_elements, patch_matrix, solve_patches
 from raytrace.optics.colour import LUMINOUS
 
@@ -65,7 +67,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     # glass solids and faceted mirrors: the illumination maps carry the luminaires' light by way
     # of them, so the beams take them as plain occluders
     map_objects = imaps.map_objects(scene) if scene.luminaires and has_specular(scene.materials) else []
-    trace, beam_info, beam_sources = _caustic_beams(scene, settings, dim, timer,
+    trace, beam_info, beam_sources = trace_caustic_beams(scene, settings, dim, timer,
                                                     {o.surface for o in map_objects})
     sun_panes = not (trace is not None and beam_info.get("sun"))  # else the beams cast the sun through panes
     if trace is not None:
@@ -118,7 +120,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 direct += h[:, None] * src.scale[None, :]
         say(f"direct light: {len(sources)} luminaires")
     # the light by way of mirrors and panes: the caustic polygons' exact element averages
-    caustic = _element_caustic(mesh, trace, beam_sources, ff.hidden, timer)
+    caustic = element_caustic_light(mesh, trace, beam_sources, ff.hidden, timer)
     direct = direct + caustic  # the first shot: straight and by way of specular surfaces
     if map_objects:
         with timer.stage("illumination_maps"):
@@ -158,7 +160,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                 trace, maps=maps, beam_sources=beam_sources, sun_panes=sun_panes), say)
             mesh, ff, direct, result, H, B = state.mesh, state.ff, state.direct, state.result, state.H, state.B
             hanging = state.hanging
-            caustic = _element_caustic(mesh, trace, beam_sources, ff.hidden, timer)
+            caustic = element_caustic_light(mesh, trace, beam_sources, ff.hidden, timer)
             if maps is not None:  # the refined elements' means of the same maps
                 caustic = caustic + np.where(ff.hidden[:, None], 0.0, maps.maps.element_irradiance(mesh))
             if daylight_info is not None:  # the daylight's pane part on the refined mesh
@@ -188,7 +190,7 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         caustic = caustic + emit_caustic
         emitter_info["caustic_lm"] = float((emit_caustic @ LUMINOUS * mesh.elem_area * ~ff.hidden).sum())
     if trace is not None:
-        beam_info["flux_lm"] = _caustic_flux(trace, beam_sources)
+        beam_info["flux_lm"] = caustic_flux_lm(trace, beam_sources)
     if sources:
         balance["luminaires_lm"] = float(sum(s.flux() @ LUMINOUS for s in sources))  # emitters' lm
     say(f"solved: {result.iterations} sweeps, error bound {result.error_bound:.2e}")
@@ -239,60 +241,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    patch_id=mesh.elem_patch, hidden=ff.hidden, hanging=hanging, summary=summary,
                    caustic=caustic @ LUMINOUS, maps=maps.maps if maps is not None else None)
     if trace is not None:
-        sol.outputs["caustics.vtp"] = _caustics_writer(trace, beam_sources)
+        sol.outputs["caustics.vtp"] = caustics_writer(trace, beam_sources)
     return sol
-
-
-def _caustic_beams(scene, settings, dim, timer, absorbing=frozenset()):
-    """Beam tracing of caustic polygons (radiosity.transport.beams) from the luminaires and the
-    sun: (BeamTrace or None, the summary's "caustic_beams" record, the beams' sources: the
-    luminaires' `Source`s, then the sun's `DirectionalSource` where it is above the horizon).
-    ``absorbing``: surface indices the beams take as occluders only (the maps' objects)."""
-    from radiosity.transport.beams import plan_beams, sun_source
-    from radiosity.transport.luminaires import make_sources
-
-    sources = make_sources(scene, dim=dim) if scene.luminaires else []
-    sun = sun_source(scene)
-    sources = sources + ([sun] if sun is not None else [])
-    t0 = time.perf_counter()
-    trace, reason = plan_beams(scene, sources, settings.specular_depth, settings.specular_threshold,
-                               absorbing=absorbing)
-    if trace is None:
-        return None, {"method": "none", "reason": reason}, sources
-    timer.stages["caustic_beams"] = time.perf_counter() - t0
-    return trace, {"method": "beams", "beams": len(trace.beams), "polygons": len(trace.caustics),
-                   "depth": settings.specular_depth, "threshold": settings.specular_threshold,
-                   "sun": sun is not None}, sources
-
-
-def _element_caustic(mesh, trace, sources, hidden, timer) -> np.ndarray:
-    """(ne, 3) lux, the caustic polygons' exact element averages times each source's scale."""
-    out = np.zeros((mesh.n_elements, 3))
-    if trace is None:
-        return out
-    from radiosity.transport.caustic_output import element_caustic
-
-    with timer.stage("caustic_beams"):
-        for src, h in zip(sources, element_caustic(mesh, trace, hidden)):
-            out += h[:, None] * src.scale[None, :]
-    return out
-
-
-def _caustic_flux(trace, sources) -> float:
-    """The luminous flux (lm) the caustic polygons receive, each source's scale included."""
-    from radiosity.transport.caustic_output import caustic_flux
-
-    flux = caustic_flux(trace)
-    scale = np.array([float(s.scale @ LUMINOUS) for s in sources])
-    return float(sum(f * scale[c.beam.light] for f, c in zip(flux, trace.caustics)))
-
-
-def _caustics_writer(trace, sources):
-    """writer(tmp, run_id) of OUT/caustics.vtp (radiosity.transport.caustic_output)."""
-    from radiosity.transport.caustic_output import write_caustics_vtp
-
-    scale = [float(s.scale @ LUMINOUS) for s in sources]
-    return lambda tmp, run_id: write_caustics_vtp(tmp, trace, scale, run_id)
 
 
 def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, spec=None):
@@ -486,7 +436,7 @@ class _RefinementPasses:
                 out += h[:, None] * src.scale[None, :]
         if self.maps is not None:
             out += np.where(hidden[:, None], 0.0, self.maps.maps.element_irradiance(sub))
-        return out + _element_caustic(sub, self.trace, self.beam_sources or self.sources, hidden, Timer())
+        return out + element_caustic_light(sub, self.trace, self.beam_sources or self.sources, hidden, Timer())
 
     def emitter_direct(self, sub, hidden):
         return _emitter_direct_cached(sub, self.emitters, hidden, False, None)[0]
