@@ -168,14 +168,10 @@ def _luminaire_rows(scene, summary: dict) -> list:
     if scene is None:
         return [{"name": n, "photometry": "", "flux": l.get("lumens"), "count": 1, "dimming": "",
                  "position": ""} for n, l in lumens.items()]
-    counts = {}
-    for lum in scene.luminaires:
-        key = str(lum.photometry.name) if lum.photometry is not None else (
-            "spot table" if lum.distribution is not None else f"{lum.intensity:g} cd point")
-        counts[key] = counts.get(key, 0) + 1
-    for lum in scene.luminaires:
-        key = str(lum.photometry.name) if lum.photometry is not None else (
-            "spot table" if lum.distribution is not None else f"{lum.intensity:g} cd point")
+    keys = [str(lum.photometry.name) if lum.photometry is not None else (
+        "spot table" if lum.distribution is not None else f"{lum.intensity:g} cd point") for lum in scene.luminaires]
+    counts = {k: keys.count(k) for k in keys}
+    for lum, key in zip(scene.luminaires, keys):
         rec = lumens.get(lum.name, {})
         rows.append({"name": lum.name, "photometry": key, "flux": rec.get("lumens"), "count": counts[key],
                      "dimming": f"{lum.dimming:g}",
@@ -188,3 +184,45 @@ def _fmt(v, spec, unit=""):
         return f"{float(v):{spec}}{unit}"
     except (TypeError, ValueError):
         return ""
+
+
+def blocks(c: ReportContent) -> list:
+    """The report in reading order, as the HTML page and the PDF both lay it out:
+    ("h", level 2|3, text), ("p", text), ("table", header row or [], rows) with cells as
+    strings (True/False for pass/fail), ("image", PNG bytes, alt text)."""
+    out = [("h", 2, "Cover"), ("table", [], [list(r) for r in c.cover])]
+    out += [("p", n) for n in c.notes]
+    out += [("h", 2, "Luminaire schedule"),
+            ("table", ["Name", "Photometry", "Flux (lm)", "Count of type", "Dimming", "Position (m)"],
+             [[r["name"], r["photometry"], _fmt(r["flux"], ".0f"), str(r["count"]), r["dimming"], r["position"]]
+              for r in c.luminaires])]
+    for g in c.grids:
+        st = g.stats
+        out += [("h", 2, f"Grid: {g.name}"), ("image", g.plan_png, f"plan of {g.name}"),
+                ("table", ["E_avg (lx)", "E_min (lx)", "E_max (lx)", "U0", "U1", "Points"],
+                 [[_fmt(st["E_avg"], ".0f"), _fmt(st["E_min"], ".0f"), _fmt(st["E_max"], ".0f"),
+                   _fmt(st["U0"], ".2f"), _fmt(st["U1"], ".2f"), str(st["points"])]])]
+        if g.requirement:
+            out += [("h", 3, "EN 12464-1"), ("table", ["Quantity", "Required", "Computed", "Result"], g.requirement)]
+        if g.daylight:
+            df = g.daylight_factor
+            out += [("h", 3, "Daylight factor"),
+                    ("table", ["DF_avg (%)", "DF_min (%)", "DF_max (%)", "DF_median (%)"],
+                     [[_fmt(st.get("DF_avg", df.mean()), ".2f"), _fmt(st.get("DF_min", df.min()), ".2f"),
+                       _fmt(st.get("DF_max", df.max()), ".2f"), _fmt(st.get("DF_median", np.median(df)), ".2f")]]),
+                    ("h", 3, "EN 17037 (minimum level)"),
+                    ("table", ["Target", "Required", "Achieved", "Result"], g.daylight)]
+    if c.views:
+        out += [("h", 2, "Glare"),
+                ("table", ["View", "UGR", "E_v (lx)", "DGP", "Left out of UGR"],
+                 [[v["name"], _fmt(v["UGR"], ".1f"), _fmt(v["E_v"], ".0f"), _fmt(v["DGP"], ".2f"), v["left_out"]]
+                  for v in c.views])]
+    if c.renders:
+        out.append(("h", 2, "Renders"))
+        for name, png in c.renders.items():
+            out += [("h", 3, name), ("image", png, f"render {name}")]
+    out += [("h", 2, "Surfaces"),
+            ("table", ["Surface", "Area (m2)", "E_avg (lx)", "L_avg (cd/m2)"],
+             [[s["surface"], _fmt(s["area_m2"], ".2f"), _fmt(s["E_avg"], ".0f"), _fmt(s["L_avg"], ".1f")]
+              for s in c.surfaces])]
+    return out

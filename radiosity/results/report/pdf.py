@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import io
 
-import numpy as np
-
-from radiosity.results.report.content import ReportContent
+from radiosity.results.report.content import ReportContent, blocks
 
 
 def _latin(text) -> str:
@@ -54,43 +52,13 @@ def render_pdf(c: ReportContent) -> bytes:
         pdf.image(io.BytesIO(png), w=width)
         pdf.ln(2)
 
-    heading("Cover")
-    table([], [(a, b) for a, b in c.cover])
-    for n in c.notes:
-        pdf.multi_cell(0, 5, _latin(n), new_x="LMARGIN", new_y="NEXT")
-    heading("Luminaire schedule")
-    table(["Name", "Photometry", "Flux (lm)", "Count of type", "Dimming", "Position (m)"],
-          [[r["name"], r["photometry"], "" if r["flux"] is None else f"{r['flux']:.0f}", str(r["count"]),
-            r["dimming"], r["position"]] for r in c.luminaires])
-    for g in c.grids:
-        st = g.stats
-        heading(f"Grid: {g.name}")
-        image(g.plan_png)
-        table(["E_avg (lx)", "E_min (lx)", "E_max (lx)", "U0", "U1", "Points"],
-              [[f"{st['E_avg']:.0f}", f"{st['E_min']:.0f}", f"{st['E_max']:.0f}", f"{st['U0']:.2f}",
-                f"{st['U1']:.2f}", str(st["points"])]])
-        if g.requirement:
-            heading("EN 12464-1", 11)
-            table(["Quantity", "Required", "Computed", "Result"], g.requirement)
-        if g.daylight:
-            df = g.daylight_factor
-            heading("Daylight factor", 11)
-            table(["DF_avg (%)", "DF_min (%)", "DF_max (%)", "DF_median (%)"],
-                  [[f"{st.get('DF_avg', df.mean()):.2f}", f"{st.get('DF_min', df.min()):.2f}",
-                    f"{st.get('DF_max', df.max()):.2f}", f"{st.get('DF_median', float(np.median(df))):.2f}"]])
-            heading("EN 17037 (minimum level)", 11)
-            table(["Target", "Required", "Achieved", "Result"], g.daylight)
-    if c.views:
-        heading("Glare")
-        table(["View", "UGR", "E_v (lx)", "DGP", "Left out of UGR"],
-              [[v["name"], "" if v["UGR"] is None else f"{v['UGR']:.1f}", "" if v["E_v"] is None else f"{v['E_v']:.0f}",
-                "" if v["DGP"] is None else f"{v['DGP']:.2f}", v["left_out"]] for v in c.views])
-    if c.renders:
-        heading("Renders")
-        for name, png in c.renders.items():
-            pdf.multi_cell(0, 5, _latin(name), new_x="LMARGIN", new_y="NEXT")
-            image(png)
-    heading("Surfaces")
-    table(["Surface", "Area (m2)", "E_avg (lx)", "L_avg (cd/m2)"],
-          [[s["surface"], f"{s['area_m2']:.2f}", f"{s['E_avg']:.0f}", f"{s['L_avg']:.1f}"] for s in c.surfaces])
+    for b in blocks(c):
+        if b[0] == "h":
+            heading(b[2], 14 if b[1] == 2 else 11)
+        elif b[0] == "p":
+            pdf.multi_cell(0, 5, _latin(b[1]), new_x="LMARGIN", new_y="NEXT")
+        elif b[0] == "table":
+            table(b[1], b[2])
+        else:
+            image(b[1])
     return bytes(pdf.output())
