@@ -55,6 +55,8 @@ class RenderScene:
     motion: np.ndarray
     point_lights: tuple = ()
     diffuse_share: np.ndarray | None = None
+    sun: object = None
+    environment: object = None
 
     def __post_init__(self):
         tri = np.ascontiguousarray(self.triangles, dtype=np.float64)
