@@ -34,7 +34,10 @@ At a front-face hit on a surface (rays hit both sides; the back of a one-sided s
   path vertex one to the emitting triangles (a triangle chosen by its power, then a point on it,
   uniform in the solid angle it subtends where that is large -- Arvo 1995, so a point next to
   an emitter has bounded variance -- else uniform in area) and one to every point luminaire
-  (``light_sampling="one"``: a single ray to a source chosen in proportion to its flux).
+  (``light_sampling="one"``: a single ray to a source chosen in proportion to its flux), and
+  one toward the sun (``scene.sun``: a direction in its disc, so its shadows are sharp).
+  Shadow rays pass clear panes by their slab transmittance (`raytrace.panes`): light that
+  reaches a surface through a clear pane is now the shadow rays'.
   ``vertex_radiance`` must then hold only the *indirect* part of the diffuse radiance,
   ``(B - E - rho H_direct) / pi``, with H_direct computed by the same shadow rays
   (`triangle_direct_irradiance`). The caller removes exactly the light that the shadow rays add
@@ -71,7 +74,8 @@ the first hit of a camera path on a purely diffuse material (after any specular 
 
     L = Le + rho / pi (E_direct + E_caustic) + rho * mean over G gather rays of L_d(landing)
 
-* ``E_direct`` by shadow rays (as ``direct="rays"``), straight from the emitters only; with
+* ``E_direct`` by shadow rays (as ``direct="rays"``), straight from the emitters and the sun,
+  or through clear panes only (`raytrace.panes`: the photon maps leave those paths to it); with
   ``PhotonSettings.shadow_photons`` no ray is traced to a source where the shadow map's k
   nearest photons of that source are all direct or all shadow photons;
 * ``E_caustic`` from the caustic map: light from the sources by way of specular surfaces only;
@@ -87,7 +91,7 @@ the first hit of a camera path on a purely diffuse material (after any specular 
   on a material with a specular part, a gathered path's landing) reads the global map instead.
 
 A path ends on a miss (black background, or the ``environment``'s sky and ground:
-`raytrace.environment`), a back face of an opaque surface, a purely diffuse
+`raytrace.environment`; ``scene.environment`` unless `render` is given one), a back face of an opaque surface, a purely diffuse
 surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
 (Cook's weight threshold; the light lost is below that weight times the radiance it would have
 found).
@@ -210,9 +214,13 @@ class RenderResult:
 
 
 def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None = None,
-           photon_maps=None, *, environment=None) -> RenderResult:
+           photon_maps=None, *, environment=None, volume_map=None) -> RenderResult:
     """Render ``scene`` through ``camera``; a path that leaves the scene sees ``environment``
-    (a `raytrace.environment.Environment`: sky and ground) where given, else black.
+    (a `raytrace.environment.Environment`: sky and ground) where given, else
+    ``scene.environment``, else black.
+
+    volume_map : a `raytrace.volume_photons.VolumePhotonMap` for ``settings.medium``
+    (`raytrace.volume.build_volume_map`, to share one between views; None: built here).
 
     photon_maps : `raytrace.photons.PhotonMaps` for indirect="gather" | "photons" (None: built
     here from ``settings.photons``; pass them to share one set between views).
@@ -221,6 +229,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     ``resolution`` (and ``photons``: the maps' statistics, in the two-pass modes).
     """
     settings = settings or RenderSettings()
+    if environment is None:
+        environment = scene.environment
     t0 = _time.perf_counter()
     two_pass = settings.indirect != "solution"
     psettings = None
@@ -261,7 +271,8 @@ def render(scene: RenderScene, camera: Camera, settings: RenderSettings | None =
     if settings.medium is not None:  # participating medium: raytrace.volume
         from .volume import VolumeMarch
 
-        vol = VolumeMarch(scene, settings.medium, tracer, offset, settings.volume, settings.seed)
+        vol = VolumeMarch(scene, settings.medium, tracer, offset, settings.volume, settings.seed,
+                          volume_map=volume_map)
     gather = bool(settings.gather) or two_pass
     vrad, erad = scene.vertex_radiance, scene.element_radiance
     if global_map is not None:  # photons: every diffuse read is the global map's, none the mesh's

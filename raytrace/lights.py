@@ -1,7 +1,16 @@
 """Direct light by shadow rays: the light sources of a scene (`Lights`: emitting triangles
-sampled by power then by solid angle or area, and point luminaires), the one-sample irradiance
-estimator `direct_irradiance`, and the per-triangle average `triangle_direct_irradiance` that the
-caller subtracts from the solution in ``direct="rays"`` mode (so no light is counted twice)."""
+sampled by power then by solid angle or area, point luminaires, and the sun), the one-sample
+irradiance estimator `direct_irradiance`, and the per-triangle average
+`triangle_direct_irradiance` that the caller subtracts from the solution in ``direct="rays"``
+mode (so no light is counted twice).
+
+Every shadow ray follows the rule of `raytrace.panes`: it passes straight through clear panes
+(thin, smooth, transmitting) times their Fresnel slab transmittance, and anything else blocks
+it. Light that reaches a surface straight from a source through a clear pane is therefore the
+shadow rays', and `triangle_direct_irradiance` (the same estimator) subtracts exactly that from
+the solution. The sun (`raytrace.sun.SunLight`, ``RenderScene.sun``) is always sampled by its
+own ray per point (a direction in its disc), never in the "one" source choice; a participating
+medium attenuates its ray to where it leaves the scene's bounds (`scene_bounds`)."""
 
 from __future__ import annotations
 
@@ -10,7 +19,9 @@ import numpy as np
 
 from .sampling import sample_triangle
 from .emitters import AreaEmitter
+from .medium import miss_distance
 from .optics.colour import LUMINOUS, luminance
+from .panes import PaneShadows
 from .scene_arrays import RenderScene
 from .tables import grid_shape
 from .tracer import RAY_OFFSET, Tracer
@@ -179,10 +190,21 @@ def _area_samples(p, n, u2, u1, cdf, ltri, prob, larea, lnormal, triangles, moti
         valid[i] = True
 
 
+def scene_bounds(scene: RenderScene) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (3,), hi (3,)) metres: the bounding box of the scene's triangles (over their motion);
+    where an unbounded medium ends for a ray that leaves the scene."""
+    if not len(scene.triangles):
+        return -np.ones(3), np.ones(3)
+    pts = np.concatenate([scene.triangles.reshape(-1, 3),
+                          (scene.triangles + scene.motion[:, None, :]).reshape(-1, 3)])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
 class Lights:
     """The light sources of a scene for shadow rays: the emitting triangles (one group, sampled
-    by area within it: a triangle in proportion to its power, a point uniform on it) and the
-    point luminaires.
+    by area within it: a triangle in proportion to its power, a point uniform on it), the
+    point luminaires and the sun (``scene.sun``, a `raytrace.sun.SunLight` or None; always
+    sampled, by its own ray, outside the choice below).
 
     sampling "all": per hit one shadow ray to the area group and one to every point luminaire
     (Cook's shadow ray per light; no noise from the point sources). "one": one shadow ray per
@@ -213,25 +235,50 @@ class Lights:
         #: probabilities of [area group, point light 0, 1, ...]
         self.choice = flux / total if total > 0 else flux
         self.choice_cdf = np.cumsum(self.choice)
+        #: the sun (`raytrace.sun.SunLight`) or None; not one of the ``choice`` sources
+        self.sun = scene.sun if scene.sun is not None and np.any(scene.sun.illuminance > 0) else None
+        #: (lo (3,), hi (3,)) m: where the sun's shadow rays leave an unbounded medium
+        self.bounds = scene_bounds(scene)
+        self._scene = scene
+        self._shadows = None
 
     @property
     def any(self) -> bool:
+        """True where the scene has any source for shadow rays (the sun included)."""
+        return bool(self.tri.size or self.points or self.sun is not None)
+
+    @property
+    def chosen(self) -> bool:
+        """True where the scene has a source of the ``choice`` (an emitting triangle or a point
+        luminaire), the sun left out."""
         return bool(self.tri.size or self.points)
+
+    def shadows(self, tracer: Tracer, offset: float) -> PaneShadows:
+        """The scene's `raytrace.panes.PaneShadows` for this tracer and offset (built once)."""
+        sh = self._shadows
+        if sh is None or sh.tracer is not tracer or sh.offset != float(offset):
+            sh = self._shadows = PaneShadows(self._scene, tracer, offset)
+        return sh
 
 
 def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, time, u2, u1, offset,
             omega_min: float = SOLID_ANGLE_SAMPLING, known=None, transmittance=None):
-    """Direct irradiance at points p (m, 3) with unit normals n (m, 3) on their lit side, one
-    shadow ray per point: u1 (m,) chooses the source (`Lights`) and, for the area group, the
-    emitting triangle; u2 (m, 2) the point on it. An unbiased estimate of the irradiance from all
-    sources.
+    """Direct irradiance at points p (m, 3) with unit normals n (m, 3) on their lit side: one
+    shadow ray per point to the sources of the choice -- u1 (m,) chooses the source (`Lights`)
+    and, for the area group, the emitting triangle; u2 (m, 2) the point on it -- and, with a
+    sun, one more toward a direction in its disc (from u2 too). An unbiased estimate of the
+    irradiance from all sources. Every shadow ray passes clear panes by their slab
+    transmittance (`raytrace.panes.PaneShadows`; no clear pane: one occlusion query).
 
     time : (m,) or None (static). known : (m, 1 + points) int8 or None, per point and source
     ([area group, point light 0, 1, ...]) 1 = visible, 0 = hidden, -1 = unknown: no shadow ray
-    is traced where it is known (Jensen's shadow photons, `raytrace.photons.maps.ShadowMap`).
+    is traced where it is known (Jensen's shadow photons, `raytrace.photons.maps.ShadowMap`);
+    it is not used where the scene has clear panes (a pane's transmittance along the ray is not
+    known from the photons), nor for the sun.
     transmittance : None, or a callable (origins (k, 3), unit
     directions (k, 3), lengths (k,)) -> (k, 3) that attenuates each unblocked shadow segment (a
-    participating medium: `raytrace.medium.Medium.transmittance`).
+    participating medium: `raytrace.medium.Medium.transmittance`); the sun's segments end where
+    they leave the scene's bounds.
     Returns (E (m, 3) lux, shadow rays traced).
     """
     m = len(p)
@@ -242,7 +289,11 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
     p = np.ascontiguousarray(p)
     n = np.ascontiguousarray(n)
     u1 = np.ascontiguousarray(u1, dtype=np.float64)
+    u2 = np.ascontiguousarray(u2, dtype=np.float64)
     tarr = np.zeros(m) if time is None else np.ascontiguousarray(time, dtype=np.float64)
+    shadows = lights.shadows(tracer, offset)
+    if shadows.any:
+        known = None
     if lights.sampling == "one":
         src = np.minimum(np.searchsorted(lights.choice_cdf, u1 * lights.choice_cdf[-1], side="right"),
                          len(lights.choice) - 1)
@@ -269,13 +320,14 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
                       float(omega_min), origin, dirs, tmax, contrib, valid)
         ok = np.flatnonzero(valid)
         if ok.size:
-            blocked, nr = _blocked(tracer, origin[ok], dirs[ok], tmax[ok],
-                                   None if time is None else tarr[area_rows[ok]],
-                                   None if known is None else known[area_rows[ok], 0])
+            T, nr = _shadow(shadows, origin[ok], dirs[ok], tmax[ok],
+                            None if time is None else tarr[area_rows[ok]],
+                            None if known is None else known[area_rows[ok], 0])
             rays += nr
-            ok = ok[~blocked]
+            lit = np.flatnonzero(T.max(axis=1) > 0)
+            ok, T = ok[lit], T[lit]
             att = 1.0 if transmittance is None else transmittance(origin[ok], dirs[ok], tmax[ok])
-            E[area_rows[ok]] += contrib[ok] / pa * att
+            E[area_rows[ok]] += contrib[ok] / pa * T * att
     for j, light in enumerate(lights.points, start=1):
         rows = np.arange(m) if src is None else np.flatnonzero(src == j)
         if not rows.size:
@@ -284,26 +336,55 @@ def direct_irradiance(scene: RenderScene, lights: Lights, tracer: Tracer, p, n, 
         sr = light.illuminate(p[rows], n[rows], float(offset))
         ok = np.flatnonzero(sr.valid)
         if ok.size:
-            blocked, nr = _blocked(tracer, sr.origins[ok], sr.directions[ok], sr.tmax[ok],
-                                   None if time is None else tarr[rows[ok]],
-                                   None if known is None else known[rows[ok], j])
+            T, nr = _shadow(shadows, sr.origins[ok], sr.directions[ok], sr.tmax[ok],
+                            None if time is None else tarr[rows[ok]],
+                            None if known is None else known[rows[ok], j])
             rays += nr
-            ok = ok[~blocked]
+            lit = np.flatnonzero(T.max(axis=1) > 0)
+            ok, T = ok[lit], T[lit]
             att = 1.0 if transmittance is None else transmittance(sr.origins[ok], sr.directions[ok], sr.tmax[ok])
-            E[rows[ok]] += sr.irradiance[ok] / pick[j] * att
+            E[rows[ok]] += sr.irradiance[ok] / pick[j] * T * att
+    if lights.sun is not None:
+        Es, nr = sun_irradiance(lights, shadows, p, n, u2, offset, None if time is None else tarr,
+                                transmittance)
+        E += Es
+        rays += nr
     return E, rays
 
 
-def _blocked(tracer: Tracer, o, d, tmax, time, known):
-    """(m,) bool shadow-ray results, traced only where ``known`` (m,) int8 is -1 (or None);
-    returns (blocked, rays traced)."""
+def sun_irradiance(lights: Lights, shadows: PaneShadows, p, n, u2, offset, time=None, transmittance=None):
+    """The sun's share of `direct_irradiance`: per point p (m, 3) with unit normal n (m, 3) one
+    direction w in the sun's disc (u2 (m, 2) in [0, 1)), E = sun.irradiance(n, w) times what the
+    shadow ray toward w lets through (clear panes, to infinity) times ``transmittance`` (the
+    medium's, over the ray's length to the scene's bounds). Returns (E (m, 3) lux, rays)."""
+    sun = lights.sun
+    m = len(p)
+    E = np.zeros((m, 3))
+    w = sun.directions(u2)
+    Es = sun.irradiance(n, w)
+    ok = np.flatnonzero(Es.max(axis=1) > 0)
+    if not ok.size:
+        return E, 0
+    o = p[ok] + float(offset) * n[ok]
+    T = shadows.transmittance(o, w[ok], np.full(ok.size, np.inf), None if time is None else time[ok])
+    if transmittance is not None:
+        lit = np.flatnonzero(T.max(axis=1) > 0)
+        length = miss_distance(o[lit], w[ok[lit]], np.full(lit.size, np.inf), *lights.bounds)
+        T[lit] *= transmittance(o[lit], w[ok[lit]], length)
+    E[ok] = Es[ok] * T
+    return E, int(ok.size)
+
+
+def _shadow(shadows: PaneShadows, o, d, tmax, time, known):
+    """(m, 3) shadow-segment transmittances (`PaneShadows.transmittance`), traced only where
+    ``known`` (m,) int8 is -1 (or None; 0 = blocked, 1 = clear); returns (T, rays traced)."""
     if known is None:
-        return tracer.occluded(o, d, tmax, time), len(o)
-    blocked = known == 0
+        return shadows.transmittance(o, d, tmax, time), len(o)
+    T = np.where((known == 0)[:, None], 0.0, 1.0)
     todo = np.flatnonzero(known < 0)
     if todo.size:
-        blocked[todo] = tracer.occluded(o[todo], d[todo], tmax[todo], None if time is None else time[todo])
-    return blocked, int(todo.size)
+        T[todo] = shadows.transmittance(o[todo], d[todo], tmax[todo], None if time is None else time[todo])
+    return T, int(todo.size)
 
 
 def triangle_direct_irradiance(scene: RenderScene, triangles=None, *, points: int = 16,
@@ -312,7 +393,8 @@ def triangle_direct_irradiance(scene: RenderScene, triangles=None, *, points: in
     """Direct irradiance averaged over triangles, lux (the H_direct that ``direct="rays"``
     subtracts from the solution): ``points`` stratified points per triangle times
     ``light_samples`` light samples each (stratified over the triangle's points), through the
-    same estimator as the render.
+    same estimator as the render -- the emitters', the luminaires' and the sun's light that
+    arrives straight or through clear panes.
 
     triangles : (k,) int64 indices into scene.triangles (None: all), at time 0
     solid_angle_min : sr, emitters subtending more are sampled by solid angle, the rest by area

@@ -22,7 +22,16 @@ attenuated) and the in-scattered radiance, the sum of
   over the area pdf. Area emitters are sampled a second way, a direction from the phase
   function and a ray to whatever emitter it meets, the two combined by the balance heuristic
   (multiple importance sampling), so a medium next to a large emitter has bounded variance;
-* multiple scattering, from the volume photon map (`raytrace.volume_photons`): ``multiple``
+  every shadow ray passes clear panes by their slab transmittance (`raytrace.panes`);
+* the sun's single scattering (sun shafts; ``RenderScene.sun``): per sample a distance s on
+  [t0, t1] drawn in proportion to the transmittance from the entry, pdf
+  ``sigma_bar exp(-sigma_bar (s - t0)) / (1 - exp(-sigma_bar (t1 - t0)))`` (uniform where
+  sigma_bar (t1 - t0) < `UNIFORM_OPTICAL_DEPTH`), a direction w uniform in the sun's disc and
+  one shadow ray toward it: ``sigma_s p(w . d) E_sun T(s) T_panes T_medium / pdf``, T_medium
+  along w to where the ray leaves the medium's box or the scene's bounds (an unbounded medium
+  ends there), T_panes the clear panes' slab transmittances;
+* multiple scattering, from the volume photon map (`raytrace.volume_photons`, built once per
+  scene by `build_volume_map` and shared by all views): ``multiple``
   stratified points along the segment, ``T(s) S(x)`` with S the map's in-scattered estimate,
   times the segment length over the points; only ``map_rays`` of a pixel's samples (a random
   choice per pixel) read the map, weighted by samples / map_rays (kd-tree lookups are the
@@ -44,12 +53,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lights import Lights
+from .lights import Lights, scene_bounds
 from .medium import Medium, miss_distance
 from .optics.colour import LUMINOUS
 from .sampling import sample_triangle
 from .scene_arrays import RenderScene
-from .tracer import Tracer
+from .tracer import RAY_OFFSET, Tracer
 from .volume_photons import DEFAULT_K, VolumePhotonMap, trace_volume_photons
 
 #: bins of the equiangular variable over which a point luminaire's intensity is tabulated
@@ -62,6 +71,10 @@ INTENSITY_FLOOR = 0.1
 #: where the light point lies closer than this to the ray's line (times the scene diagonal),
 #: equiangular sampling degenerates and the distance is drawn uniformly on the segment instead
 EQUIANGULAR_MIN_H = 1e-9
+#: below this optical depth (sigma_bar times the segment) the sun's distance sample is uniform
+UNIFORM_OPTICAL_DEPTH = 1e-6
+
+__all__ = ["VolumeSettings", "VolumeMarch", "build_volume_map", "scene_bounds"]
 
 
 @dataclass(frozen=True)
@@ -89,13 +102,20 @@ class VolumeSettings:
             raise ValueError("single, multiple and photons must be >= 0 and k >= 1")
 
 
-def scene_bounds(scene: RenderScene) -> tuple[np.ndarray, np.ndarray]:
-    """(lo (3,), hi (3,)) metres: the bounding box of the scene's triangles (over their motion)."""
-    if not len(scene.triangles):
-        return -np.ones(3), np.ones(3)
-    pts = np.concatenate([scene.triangles.reshape(-1, 3),
-                          (scene.triangles + scene.motion[:, None, :]).reshape(-1, 3)])
-    return pts.min(axis=0), pts.max(axis=0)
+def build_volume_map(scene: RenderScene, medium: Medium, settings: VolumeSettings | None = None, *,
+                     seed: int = 0, tracer: Tracer | None = None,
+                     offset: float | None = None) -> VolumePhotonMap | None:
+    """The volume photon map of a scene (`raytrace.volume_photons.trace_volume_photons`), built
+    once and shared by every view's `VolumeMarch`; None where the settings read no map
+    (``multiple`` 0) or the medium does not scatter. offset : m (None: `RAY_OFFSET` times the
+    diagonal, the render's default)."""
+    s = settings or VolumeSettings()
+    if not int(s.multiple) or not medium.scatters:
+        return None
+    tracer = tracer or Tracer(scene.triangles, scene.motion)
+    off = RAY_OFFSET * scene.diagonal if offset is None else float(offset)
+    return trace_volume_photons(scene, medium, int(s.photons), seed=seed, k=int(s.k), max_radius=s.max_radius,
+                                tracer=tracer, offset=off, bounds=scene_bounds(scene))
 
 
 class VolumeMarch:
@@ -104,11 +124,13 @@ class VolumeMarch:
     scene : RenderScene; medium : `Medium` (without a box it fills space; rays that miss end where they leave the
     scene's bounding box);
     tracer : the render's `Tracer`; offset : m, ray origins off surfaces; settings :
-    `VolumeSettings` or None; seed : int
+    `VolumeSettings` or None; seed : int; volume_map : a prebuilt `VolumePhotonMap`
+    (`build_volume_map`, shared between views), or None: built here where the settings need one
     """
 
     def __init__(self, scene: RenderScene, medium: Medium, tracer: Tracer, offset: float,
-                 settings: VolumeSettings | None = None, seed: int = 0):
+                 settings: VolumeSettings | None = None, seed: int = 0,
+                 volume_map: VolumePhotonMap | None = None):
         self.scene = scene
         self.settings = settings or VolumeSettings()
         self.bounds = scene_bounds(scene)
@@ -116,21 +138,24 @@ class VolumeMarch:
         self.tracer = tracer
         self.offset = float(offset)
         self.lights = Lights(scene, "one")
+        self.shadows = self.lights.shadows(tracer, offset)
         # emitting triangle -> its row in the area group (-1: not an emitter), for the MIS pdf
         self.light_row = np.full(len(scene.triangles), -1, dtype=np.int64)
         self.light_row[self.lights.tri] = np.arange(self.lights.tri.size)
         s = self.settings
         self.map: VolumePhotonMap | None = None
         if s.multiple and self.medium.scatters:
-            self.map = trace_volume_photons(scene, self.medium, int(s.photons), seed=seed, k=int(s.k),
-                                            max_radius=s.max_radius, tracer=tracer, offset=offset,
-                                            bounds=self.bounds)
+            self.map = volume_map if volume_map is not None else build_volume_map(
+                scene, medium, s, seed=seed, tracer=tracer, offset=offset)
 
     def describe(self) -> dict:
         """What the render modelled: the medium, the sampling and the map's counts."""
         s = self.settings
+        sun = self.lights.sun
         return {**self.medium.describe(), "single_samples": int(s.single),
                 "multiple_points": int(s.multiple),
+                "sun": None if sun is None else {**sun.describe(), "single_scattering": bool(s.single),
+                                                 "shadow_rays": "through clear panes"},
                 "volume_photons": None if self.map is None else dict(self.map.stats or {}, k=self.map.k,
                                                                      max_radius=self.map.max_radius)}
 
@@ -169,9 +194,14 @@ class VolumeMarch:
             ns = int(s.single)
             for j in range(ns):
                 u = np.minimum((j + (cell + rng.random(act.size)) / strata) / ns, np.nextafter(1.0, 0.0))
-                add, nr = self._single(o[act], d[act], t0[act], t1[act], u, rng)
-                L[act] += add / int(s.single)
-                rays += nr
+                if self.lights.chosen:
+                    add, nr = self._single(o[act], d[act], t0[act], t1[act], u, rng)
+                    L[act] += add / ns
+                    rays += nr
+                if self.lights.sun is not None:
+                    add, nr = self._single_sun(o[act], d[act], t0[act], t1[act], u, rng)
+                    L[act] += add / ns
+                    rays += nr
         if self.map is not None and len(self.map):
             # the map's light is smooth: `map_rays` of a pixel's samples read it, weighted up
             reads = min(strata, int(s.map_rays)) if int(s.map_rays) > 0 else strata
@@ -260,10 +290,9 @@ class VolumeMarch:
         lit = np.flatnonzero(np.any(contrib > 0, axis=1))
         if lit.size:
             tmax = r[lit] - 2.0 * self.offset
-            blocked = self.tracer.occluded(x[lit], w[lit], tmax)
+            T_sh = self.shadows.transmittance(x[lit], w[lit], tmax)
             rays += lit.size
-            lit = lit[~blocked]
-            out[lit] = contrib[lit] * ph[lit, None] * med.transmittance(x[lit], w[lit], r[lit])
+            out[lit] = contrib[lit] * ph[lit, None] * T_sh * med.transmittance(x[lit], w[lit], r[lit])
         # the phase-sampled direction, for the area emitters (MIS with the light sample above)
         if lights.tri.size:
             wp = med.phase_directions(d, rng.random((k, 2)))
@@ -282,6 +311,36 @@ class VolumeMarch:
                 Le = scene.emitted[lights.tri[rw]]
                 out[hit] += Le * mis[:, None] * med.transmittance(x[hit], wp[hit], th[hit])
         return out * base, rays
+
+    def _single_sun(self, o, d, t0, t1, u, rng):
+        """The sun's single scattering on segments [t0, t1] (one sample each, u (k,) the
+        distance's stratified number; the pdf of the module docstring): (k, 3) cd/m2 and the
+        rays traced."""
+        sun, med = self.lights.sun, self.medium
+        k = len(o)
+        length = t1 - t0
+        sb = med.sigma_bar
+        depth = sb * length
+        expo = depth >= UNIFORM_OPTICAL_DEPTH
+        with np.errstate(divide="ignore", invalid="ignore"):
+            norm = -np.expm1(-depth)  # 1 - exp(-sigma_bar L)
+            s_exp = -np.log1p(-u * norm) / sb
+            pdf_exp = sb * np.exp(-sb * s_exp) / norm
+        ds = np.where(expo, np.minimum(s_exp, length), u * length)  # distance past the entry
+        pdf = np.where(expo, pdf_exp, 1.0 / np.maximum(length, 1e-300))
+        x = o + (t0 + ds)[:, None] * d
+        w = sun.directions(rng.random((k, 2)))
+        ph = med.phase(np.einsum("ij,ij->i", w, d))  # light travels along -w, leaves along -d
+        T = self.shadows.transmittance(x, w, np.full(k, np.inf))
+        lit = np.flatnonzero(T.max(axis=1) > 0)
+        out = np.zeros((k, 3))
+        if lit.size:
+            xl, wl = x[lit], w[lit]
+            reach = miss_distance(xl, wl, np.full(lit.size, np.inf), *self.bounds)
+            T_in = np.exp(-ds[lit, None] * med.sigma_t[None, :])
+            out[lit] = (med.sigma_s[None, :] * ph[lit, None] * sun.illuminance[None, :] * T_in * T[lit]
+                        * med.transmittance(xl, wl, reach) / pdf[lit, None])
+        return out, k
 
 
 def _intensity_fractions(light, o, d, delta, h, ta, tb, u):

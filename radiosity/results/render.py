@@ -24,9 +24,13 @@ What the arrays hold (see `raytrace.integrator`)
   renderer becomes ``max(B - E - rho H_direct, 0) / pi``. The light added back at a hit,
   ``rho / pi * E_direct(x)``, is the subtracted term evaluated at the point instead of averaged
   over the element: over an element the two agree, so the direct light is counted once (the
-  tests render both modes and compare). Light that reaches a surface by way of a mirror or
-  through a pane stays in the solution's part (shadow rays stop at mirrors and panes, in the
-  estimate of H_direct as in the render).
+  tests render both modes and compare). Light that reaches a surface through a clear pane is
+  now the shadow rays' (`raytrace.panes`: they pass thin smooth panes by the slab
+  transmittance, in the estimate of H_direct as in the render); light by way of a mirror, a
+  rough pane or a glass solid stays in the solution's part. The sun (a ``[sun]`` above the
+  horizon, `radiosity.transport.beams.sun_source`) is a source of the shadow rays too
+  (`raytrace.sun.SunLight`: its disc, sharp shadows), so H_direct holds its straight and
+  through-pane light, which the solution carries in its first shot and ``Solution.caustic``.
 * Materials: ``reflectance`` (the diffuse part, read from the solution), ``specular``,
   ``transmittance``, ``ior``, ``roughness`` per material. A transmitting surface that closes a
   solid (a ``box``, a closed ``mesh``: `closed_surfaces`) is glass with refraction; any other
@@ -55,11 +59,14 @@ What the arrays hold (see `raytrace.integrator`)
 * Daylight (a ``[sky]`` or ``[sun]``): a path that leaves the scene sees the sky above the
   horizon and the ground below it (`radiosity.daylight.sky_light.scene_environment` tabulates
   the sky into a `raytrace.environment.Environment`), so the sky shows through windows; the
-  sky's and sun's light on surfaces is in the solution (its first shot), the sun's disc is not
-  drawn.
+  sky's light on surfaces is in the solution (its first shot), and so is the sun's in
+  ``direct="solution"``; ``--direct rays`` and ``--indirect gather|photons`` trace the sun's
+  shadow rays (``RenderScene.sun``) instead. The sun's disc is not drawn.
 * A ``[medium]`` (`radiosity.scene.medium`): the render attenuates every ray segment and adds
-  the light scattered into it (`raytrace.volume`: single scattering by shadow rays, multiple
-  scattering from a volume photon map); the solution the surfaces show was solved without it.
+  the light scattered into it (`raytrace.volume`: single scattering by shadow rays, the sun's
+  included -- sun shafts through clear panes -- and multiple scattering from a volume photon
+  map built once per scene and shared by the views); the solution the surfaces show was solved
+  without it.
 * Luminaires (photometric or bare point sources) are point lights of the ``direct="rays"`` pass,
   with the frames and scales of `radiosity.transport.luminaires.make_sources`. In ``direct="solution"`` their
   light is what the solution holds (point sources are not visible to camera or mirror rays).
@@ -138,6 +145,7 @@ def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
         thin=(~closed_surfaces(scene)[sid] if any(np.any(m.transmittance > 0) for m in mats)
               else np.zeros(len(sid), bool)),
         motion=motion_s[sid], point_lights=point_lights(scene),
+        sun=render_sun(scene), environment=_environment(scene),
         diffuse_share=diffuse_share(np.array([m.reflectance for m in mats]), np.array([m.specular for m in mats]),
                                     np.array([m.roughness for m in mats]),
                                     np.array([m.transmittance for m in mats])))
@@ -148,6 +156,29 @@ def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
         diffuse_e = np.maximum(B - E - solution.reflectance * H, 0.0)
     vertex = solution.vertex_values(diffuse_e) / np.pi
     return RenderScene(vertex_radiance=vertex, element_radiance=diffuse_e[elem] / np.pi, **common)
+
+
+def render_sun(scene):
+    """The scene's ``[sun]`` as the render's `raytrace.sun.SunLight` (travel = -direction, the
+    direct-normal illuminance on every channel), or None: no sun, or below the horizon
+    (`radiosity.transport.beams.sun_source` decides, as for the beams)."""
+    if getattr(scene, "sun", None) is None:
+        return None
+    from radiosity.transport.beams import sun_source
+    from raytrace.sun import SunLight
+
+    src = sun_source(scene)
+    if src is None:
+        return None
+    return SunLight(travel=src.direction, illuminance=src.normal_illuminance * src.color)
+
+
+def _environment(scene):
+    if getattr(scene, "sky", None) is None and getattr(scene, "sun", None) is None:
+        return None
+    from radiosity.daylight.sky_light import scene_environment
+
+    return scene_environment(scene)  # the sky through the windows (None: black)
 
 
 def closed_surfaces(scene) -> np.ndarray:
@@ -207,9 +238,10 @@ def medium_line(record: dict) -> str:
     """One log line saying what the render modelled of the medium (`VolumeMarch.describe`)."""
     vp = record.get("volume_photons") or {}
     ms = f"multiple scattering from {vp.get('stored', 0)} volume photons" if vp else "no multiple scattering"
+    sun = ", the sun's single scattering (sun shafts)" if record.get("sun") else ""
     return (f"medium: sigma_a {record['sigma_a']}, sigma_s {record['sigma_s']} per m, g {record['g']:g}"
             f"{'' if record['box'] is None else ', in a box'}: transmittance, single scattering "
-            f"(shadow rays), {ms} (the radiosity solve does not model the medium)")
+            f"(shadow rays{sun}), {ms} (the radiosity solve does not model the medium)")
 
 
 def camera_from_view(scene, view, index: int = 0):
@@ -302,17 +334,20 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
             parts = [f"{name} {st[name]['stored']} photons stored of {st[name]['emitted']}"
                      for name in ("global", "caustic") if name in st]
             log(f"photon maps: {', '.join(parts) or 'none needed'} in {st['seconds']:.1f} s")
-    from radiosity.daylight.sky_light import scene_environment
+    vsettings = volume_settings(scene)
+    vmap = None
+    if scene.medium is not None:  # the volume photon map: once per scene, shared by the views
+        from raytrace.volume import build_volume_map
 
-    environment = scene_environment(scene)  # the sky through the windows (None: black)
+        vmap = build_volume_map(arrays, scene.medium, vsettings, seed=seed)
     paths: list[Path] = []
     for v, cam in cameras:
         settings = RenderSettings(samples=int(samples or v.samples), direct=direct,
                                   interpolate=interpolate, seed=seed, progress=progress,
                                   max_depth=DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth),
                                   indirect=indirect, photons=psettings,
-                                  medium=scene.medium, volume=volume_settings(scene))
-        result = render(arrays, cam, settings, photon_maps=maps, environment=environment)
+                                  medium=scene.medium, volume=vsettings)
+        result = render(arrays, cam, settings, photon_maps=maps, volume_map=vmap)
         paths += write_images(out_dir, v.name, result.image, exposure=exposure)
         if log:
             st = result.stats

@@ -1,0 +1,158 @@
+"""The sun in the render: its shadow rays through clear panes (`raytrace.lights`), the bridge
+from a ``[sun]`` table (`radiosity.results.render`), and its single scattering in a medium
+(`raytrace.volume`: sun shafts).
+
+Each test checks a closed form (the Fresnel slab law of `raytrace.optics.fresnel.slab`, the
+single-scattering integral along an eye ray) or the radiosity solution's own light; tolerances
+are stated where they are used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from radiosity.pipeline import scene_settings, solve_scene
+from radiosity.results.render import camera_from_view, scene_arrays
+from radiosity.scene.load import load_scene
+from raytrace.camera import Camera
+from raytrace.integrator import RenderSettings, render
+from raytrace.lights import Lights, triangle_direct_irradiance
+from raytrace.medium import Medium
+from raytrace.optics.fresnel import slab
+from raytrace.sun import SunLight
+from raytrace.volume import VolumeSettings
+from test_medium import pixel_rays, room
+from test_render import Y, quads_scene, rect
+
+THETA = math.radians(30.0)  # the sun's zenith angle in the closed-form tests
+E_DN = 50000.0  # lux, direct normal
+TAU, IOR = 0.9, 1.52  # the pane: internal transmittance, index
+
+
+def t_slab(cos):
+    return float(slab(np.array([cos]), np.array([IOR]), np.array([TAU]))[1][0])
+
+
+def sun_light(theta=THETA, radius=None):
+    """The sun at zenith angle theta in the xz plane, its light travelling toward +x and down."""
+    travel = np.array([math.sin(theta), 0.0, -math.cos(theta)])
+    return SunLight(travel=travel, illuminance=E_DN) if radius is None else \
+        SunLight(travel=travel, illuminance=E_DN, angular_radius=radius)
+
+
+# ---------------------------------------------------------------------------------------------
+# shadow rays: the sun through a clear pane
+
+
+def test_floor_under_the_sun_through_a_clear_pane():
+    """A floor (rho 0.5) at z = 0 under a horizontal plane at z = 1: a clear pane for x < -tan
+    theta, an opaque black sheet beyond. direct="rays": where the sun's ray crosses the pane the
+    floor shows rho / pi E_dn cos theta T_slab(cos theta) (1 %: the disc's spread of cos is
+    1e-5, and the solution's part is zero here); behind the sheet it is 0. Fails if the shadow
+    rays stop at the pane (0) or ignore its Fresnel slab transmittance (+20 %)."""
+    x0 = -math.tan(THETA)  # the floor's shadow edge is then at x = 0 (the sun toward -x)
+    quads = [rect(-3, 3, -3, 3, 0.0), rect(-6, x0, -6, 6, 1.0, facing=-1), rect(x0, 6, -6, 6, 1.0, facing=-1)]
+    scene = quads_scene(quads, diffuse=[0.5, 0.0, 0.0], transmittance=[0.0, TAU, 0.0], ior=IOR,
+                        thin=[False, True, False])
+    scene = replace(scene, sun=sun_light())
+    cam = Camera(eye=[0, 0, 0.9], look_at=[0, 0, 0], up=[0, 1, 0], fov=90, resolution=(20, 20))
+    img = Y(render(scene, cam, RenderSettings(samples=4, direct="rays")).image)
+    o, d = pixel_rays(cam)
+    x = (o + (0.9 / -d[..., 2])[..., None] * d)[:, :, 0, 0]  # the floor point at each pixel's centre
+    lit, dark = x < -0.15, x > 0.15  # a pixel is 0.09 m wide on the floor
+    expected = 0.5 / math.pi * E_DN * math.cos(THETA) * t_slab(math.cos(THETA))
+    assert lit.sum() > 50 and dark.sum() > 50
+    np.testing.assert_allclose(img[lit], expected, rtol=0.01)
+    assert np.abs(img[dark]).max() < 1e-6 * expected
+    # the same estimator averaged over the floor's triangles (what direct="rays" subtracts):
+    # half the floor lit, the other half in the sheet's shadow
+    H = triangle_direct_irradiance(scene, np.array([0, 3]), points=256, light_samples=1) @ np.array(
+        [0.2126, 0.7152, 0.0722])
+    assert H.mean() == pytest.approx(0.5 * E_DN * math.cos(THETA) * t_slab(math.cos(THETA)), rel=0.01)
+
+
+def test_sun_only_scene_has_lights():
+    """A scene lit by the sun alone has shadow-ray sources (Lights.any), none of the choice."""
+    scene = replace(quads_scene([rect(-1, 1, -1, 1, 0.0)], diffuse=0.5), sun=sun_light())
+    lights = Lights(scene)
+    assert lights.any and not lights.chosen
+    assert not Lights(quads_scene([rect(-1, 1, -1, 1, 0.0)], diffuse=0.5)).any
+
+
+# ---------------------------------------------------------------------------------------------
+# the medium: a sun shaft through a window
+
+
+SLOT = (0.6, 1.4)  # the window's x range in the ceiling of the box [0, 2]^3
+SIGMA_S, G = 0.05, 0.3
+
+
+def shaft_scene():
+    """A black closed box [0, 2]^3 whose ceiling has a clear pane slot x in SLOT, the sun at
+    THETA through it."""
+    walls = room([0, 0, 0], [2, 2, 2])
+    ceiling = [rect(0, SLOT[0], 0, 2, 2.0, facing=-1), rect(SLOT[0], SLOT[1], 0, 2, 2.0, facing=-1),
+               rect(SLOT[1], 2, 0, 2, 2.0, facing=-1)]
+    quads = [walls[0]] + walls[2:] + ceiling
+    nq = len(quads)
+    pane = np.zeros(nq, bool)
+    pane[nq - 2] = True
+    scene = quads_scene(quads, diffuse=0.0, transmittance=np.where(pane, TAU, 0.0), ior=IOR, thin=pane)
+    return replace(scene, sun=sun_light())
+
+
+def shaft_radiance(o, d):
+    """The single-scattering integral along eye rays (o, d) (..., 3) in the box: the sun's
+    light through the slot, sigma_s p(cos) E_dn T_slab over the chord inside the lit prism,
+    with the medium's exp(-sigma_s ...) to the eye and to the pane (closed form in t)."""
+    tan, cos = math.tan(THETA), math.cos(THETA)
+    toward = np.array([-math.sin(THETA), 0.0, cos])
+    # where the ray leaves the box (the far wall / floor / ceiling)
+    with np.errstate(divide="ignore"):
+        tx = np.where(d[..., 0] > 0, (2 - o[..., 0]) / d[..., 0], np.where(d[..., 0] < 0, -o[..., 0] / d[..., 0], np.inf))
+        ty = np.where(d[..., 1] > 0, (2 - o[..., 1]) / d[..., 1], np.where(d[..., 1] < 0, -o[..., 1] / d[..., 1], np.inf))
+        tz = np.where(d[..., 2] > 0, (2 - o[..., 2]) / d[..., 2], np.where(d[..., 2] < 0, -o[..., 2] / d[..., 2], np.inf))
+    t_end = np.minimum(np.minimum(tx, ty), tz)
+    # the window-plane x of the sun ray from o + t d: a + b t
+    a = o[..., 0] - (2 - o[..., 2]) * tan
+    b = d[..., 0] + d[..., 2] * tan
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = (SLOT[0] - a) / b
+        tb = (SLOT[1] - a) / b
+    lo = np.clip(np.minimum(ta, tb), 0, t_end)
+    hi = np.clip(np.maximum(ta, tb), 0, t_end)
+    # exp(-sigma (t + (2 - z(t)) / cos)) = exp(-sigma (2 - o_z) / cos) exp(-k t)
+    k = SIGMA_S * (1 - d[..., 2] / cos)
+    integral = np.exp(-SIGMA_S * (2 - o[..., 2]) / cos) * (np.exp(-k * lo) - np.exp(-k * hi)) / k
+    c = d @ toward  # the cosine between the travel -toward and the leaving direction -d
+    phase = (1 - G * G) / (4 * math.pi * (1 + G * G - 2 * G * c) ** 1.5)
+    return SIGMA_S * phase * E_DN * t_slab(cos) * integral
+
+
+@pytest.mark.parametrize("look, lit", [([2.0, 1.0, 1.1], True), ([0.3, 2.0, 1.0], False)])
+def test_sun_shaft_through_a_window_matches_the_single_scattering_integral(look, lit):
+    """A thin purely scattering medium (sigma_s 0.05 per m, g 0.3) in the black box, single
+    scattering only: an eye ray across the sun's shaft sees the closed form of `shaft_radiance`
+    (3 % on the mean of the image, 8 % per pixel: 4 x 16 stratified distance samples per
+    pixel over a chord of about 40 % of the ray); a ray beside the shaft sees 0. Fails if the
+    medium's sun rays stop at the pane, skip its slab transmittance or the phase function."""
+    scene = shaft_scene()
+    medium = Medium(sigma_a=0.0, sigma_s=SIGMA_S, g=G, box=([0, 0, 0], [2, 2, 2]))
+    eye = [0.05, 1.0, 1.0] if lit else [0.3, 0.05, 1.0]
+    cam = Camera(eye=eye, look_at=look, up=[0, 0, 1], fov=10, resolution=(6, 6))
+    img = Y(render(scene, cam, RenderSettings(samples=16, medium=medium, volume=VolumeSettings(single=4, multiple=0),
+                                              max_depth=0)).image)
+    o, d = pixel_rays(cam, sub=4)
+    expected = shaft_radiance(o, d).mean(axis=-1)
+    if lit:
+        assert expected.min() > 0
+        assert img.mean() == pytest.approx(expected.mean(), rel=0.03)
+        np.testing.assert_allclose(img, expected, rtol=0.08)
+    else:
+        assert expected.max() == 0
+        ref = SIGMA_S / (4 * math.pi) * E_DN * 0.4  # the order of the lit rays' radiance
+        assert np.abs(img).max() < 1e-3 * ref
