@@ -156,3 +156,148 @@ def test_sun_shaft_through_a_window_matches_the_single_scattering_integral(look,
         assert expected.max() == 0
         ref = SIGMA_S / (4 * math.pi) * E_DN * 0.4  # the order of the lit rays' radiance
         assert np.abs(img).max() < 1e-3 * ref
+
+
+# ---------------------------------------------------------------------------------------------
+# a sunny room through the pipeline: --direct rays and --indirect gather against the solution
+
+SUNNY_ROOM = """
+[scene]
+up = [0, 0, 1]
+
+[site]
+sun_direction = [0.3, -0.6, 0.74]
+ground_reflectance = 0.0
+
+[sun]
+direct_normal_illuminance = 60000
+
+[materials.floor]
+reflectance = 0.3
+[materials.wall]
+reflectance = 0.5
+[materials.glass]
+transmittance = 0.9
+ior = 1.52
+
+[[surfaces]]
+name = "floor"
+material = "floor"
+polygon = [[0, 0, 0], [3, 0, 0], [3, 3, 0], [0, 3, 0]]
+[[surfaces]]
+name = "ceiling"
+material = "wall"
+polygon = [[0, 0, 2.5], [0, 3, 2.5], [3, 3, 2.5], [3, 0, 2.5]]
+[[surfaces]]
+name = "wall y=3"
+material = "wall"
+polygon = [[0, 3, 0], [3, 3, 0], [3, 3, 2.5], [0, 3, 2.5]]
+[[surfaces]]
+name = "wall x=0"
+material = "wall"
+polygon = [[0, 0, 0], [0, 3, 0], [0, 3, 2.5], [0, 0, 2.5]]
+[[surfaces]]
+name = "wall x=3"
+material = "wall"
+polygon = [[3, 0, 0], [3, 0, 2.5], [3, 3, 2.5], [3, 3, 0]]
+[[surfaces]]
+name = "facade west"
+material = "wall"
+polygon = [[0, 0, 0], [0, 0, 2.5], [0.75, 0, 2.5], [0.75, 0, 0]]
+[[surfaces]]
+name = "facade east"
+material = "wall"
+polygon = [[2.25, 0, 0], [2.25, 0, 2.5], [3, 0, 2.5], [3, 0, 0]]
+[[surfaces]]
+name = "facade sill"
+material = "wall"
+polygon = [[0.75, 0, 0], [0.75, 0, 0.8], [2.25, 0, 0.8], [2.25, 0, 0]]
+[[surfaces]]
+name = "facade head"
+material = "wall"
+polygon = [[0.75, 0, 2.0], [0.75, 0, 2.5], [2.25, 0, 2.5], [2.25, 0, 2.0]]
+[[surfaces]]
+name = "glazing"
+material = "glass"
+polygon = [[0.75, 0, 0.8], [0.75, 0, 2.0], [2.25, 0, 2.0], [2.25, 0, 0.8]]
+
+[solve]
+max_patch_area = 0.25
+max_element_area = 0.06
+
+[[views]]
+name = "patch"
+eye = [1.6, 2.9, 2.4]
+look_at = [1.6, 1.1, 0.0]
+up = [0, 0, 1]
+fov = 70
+resolution = [48, 36]
+samples = 16
+"""
+
+
+@pytest.fixture(scope="module")
+def sunny_room(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sunny") / "scene.toml"
+    path.write_text(SUNNY_ROOM)
+    scene = load_scene(path)
+    return scene, solve_scene(scene, scene_settings(scene, preset="draft"), workers=1)
+
+
+def edge_width(row):
+    """Pixels of a profile between 10 % and 90 % of the way from its dark to its lit level."""
+    lo, hi = np.percentile(row, 5), np.percentile(row, 95)
+    f = (row - lo) / (hi - lo)
+    return int(np.count_nonzero((f > 0.1) & (f < 0.9)))
+
+
+def test_bridge_fills_the_sun_and_the_environment(sunny_room):
+    """RenderScene.sun is the [sun] (travel = -direction, E_dn) and the environment the sky's."""
+    scene, sol = sunny_room
+    arrays = scene_arrays(scene, sol)
+    s = np.array([0.3, -0.6, 0.74]) / np.linalg.norm([0.3, -0.6, 0.74])
+    np.testing.assert_allclose(arrays.sun.travel, -s, atol=1e-12)
+    np.testing.assert_allclose(arrays.sun.illuminance, 60000.0)
+    assert arrays.environment is not None
+
+
+def test_direct_rays_of_a_sunny_room_agree_with_the_solution_and_are_sharper(sunny_room):
+    """--direct rays: the solution keeps only the indirect part (the sun's straight and
+    through-pane light is the shadow rays'), so the mean image equals the solution mode's
+    (2 %: the mesh's exact caustic element averages against stratified shadow rays; both read
+    the elements' constant values here -- the smooth interpolation of the patch's step in the
+    solution mode is not flux-conserving, +7 % on this view), and the sun patch's edges are
+    sharper (fewer pixels in the 10-90 % rise across the brightest rows, both interpolated).
+    Counting the sun twice (the solution whole plus the rays) or stopping the rays at the pane
+    (the patch missing) fails it by far more than the tolerance."""
+    scene, sol = sunny_room
+    cam = camera_from_view(scene, scene.views[0])
+    arrays = {mode: scene_arrays(scene, sol, direct=mode) for mode in ("solution", "rays")}
+    imgs = {(mode, interp): Y(render(arrays[mode], cam, RenderSettings(direct=mode, samples=16, seed=1,
+                                                                        interpolate=interp)).image)
+            for mode in ("solution", "rays") for interp in (False, True)}
+    ratio = imgs["rays", False].mean() / imgs["solution", False].mean()
+    assert ratio == pytest.approx(1.0, abs=0.02)
+    sol_img, ray_img = imgs["solution", True], imgs["rays", True]
+    rows = np.argsort(sol_img.max(axis=1))[-5:]  # the brightest rows cross the patch
+    w_sol = sum(edge_width(sol_img[r]) for r in rows)
+    w_ray = sum(edge_width(ray_img[r]) for r in rows)
+    assert w_ray < 0.6 * w_sol, (w_ray, w_sol)
+
+
+def test_indirect_gather_of_a_sunny_room_shows_the_sun_patch(sunny_room):
+    """--indirect gather never reads the solution at the first diffuse hit: the sun patch must
+    come from the sun's shadow rays through the pane. The floor's mean agrees with the solution
+    mode (3 %: final-gather noise at 16 samples x 4 gather rays; the elements' constant values,
+    as in the test above)."""
+    from raytrace.photons import PhotonSettings
+
+    scene, sol = sunny_room
+    arrays = scene_arrays(scene, sol)
+    cam = Camera(eye=[1.5, 1.6, 2.4], look_at=[1.5, 1.6, 0.0], up=[0, 1, 0], fov=60, resolution=(32, 32))  # floor only
+    sol_img = Y(render(arrays, cam, RenderSettings(samples=16, seed=2, interpolate=False)).image)
+    ph = PhotonSettings(global_photons=0, caustic_photons=2000, gather=4)
+    gat_img = Y(render(arrays, cam, RenderSettings(samples=16, seed=2, indirect="gather", photons=ph,
+                                                   interpolate=False)).image)
+    assert gat_img.mean() == pytest.approx(sol_img.mean(), rel=0.03)
+    assert gat_img.max() > 0.5 * sol_img.max()  # the patch is there
