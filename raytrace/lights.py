@@ -380,7 +380,7 @@ def _shadow(shadows: PaneShadows, o, d, tmax, time, known):
     ``known`` (m,) int8 is -1 (or None; 0 = blocked, 1 = clear); returns (T, rays traced)."""
     if known is None:
         return shadows.transmittance(o, d, tmax, time), len(o)
-    T = np.where((known == 0)[:, None], 0.0, 1.0)
+    T = np.repeat(np.where(known == 0, 0.0, 1.0)[:, None], 3, axis=1)
     todo = np.flatnonzero(known < 0)
     if todo.size:
         T[todo] = shadows.transmittance(o[todo], d[todo], tmax[todo], None if time is None else time[todo])
