@@ -15,6 +15,14 @@ renders of different seeds over sqrt 2, relative to the mean luminance) and peak
 
     python benchmarks/volume.py                # 960 x 540, 4 samples per pixel
     python benchmarks/volume.py --quick        # 320 x 180
+    python benchmarks/volume.py --sun          # sun shafts: the daylit office (sunny.toml)
+
+``--sun``: the daylit office under the sun (sample_rooms/daylit_office/sunny.toml, solved at
+the draft preset), its view "sun_patch" at the same resolution, ``direct="rays"`` (the sun's
+shadow rays through the glazing); rows: no medium (the baseline), and a haze (sigma_s 0.02,
+sigma_a 0.002 per m, g 0.7) with single scattering -- the sun's shafts through the facade and
+the roof light and the sky's light in the solution left as it is. The volume photon map needs
+the sun's photons (`raytrace.volume_photons`); it is left out of this case.
 """
 
 from __future__ import annotations
@@ -78,7 +86,10 @@ def main():
     ap.add_argument("--quick", action="store_true", help="320 x 180 instead of 960 x 540")
     ap.add_argument("--samples", type=int, default=4, help="samples per pixel (default 4)")
     ap.add_argument("--photons", type=int, default=200_000, help="volume photons (default 200000)")
+    ap.add_argument("--sun", action="store_true", help="the daylit office's sun shafts instead of the spotlight")
     args = ap.parse_args()
+    if args.sun:
+        return sun_shafts(args)
     from raytrace.camera import Camera
     from raytrace.integrator import RenderSettings, render
     from raytrace.medium import Medium
@@ -119,6 +130,51 @@ def main():
            "noise (rel. RMSE)", "peak MiB"],
           rows, title=f"Spotlight beam in haze, {res[0]} x {res[1]}, {args.samples} samples per pixel, "
                       "direct light by shadow rays")
+
+
+def sun_shafts(args):
+    """The ``--sun`` case of the module docstring."""
+    from dataclasses import replace
+
+    from _common import ROOT
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.results.render import camera_from_view, scene_arrays
+    from radiosity.scene.load import load_scene
+    from raytrace.integrator import RenderSettings, render
+    from raytrace.medium import Medium
+    from raytrace.optics.colour import LUMINOUS
+    from raytrace.volume import VolumeSettings
+
+    res = (320, 180) if args.quick else (960, 540)
+    scene = load_scene(ROOT / "sample_rooms" / "daylit_office" / "sunny.toml")
+    t0 = time.perf_counter()
+    sol = solve_scene(scene, scene_settings(scene, preset="draft"), workers=1)
+    arrays = scene_arrays(scene, sol, direct="rays")
+    prep = time.perf_counter() - t0
+    view = replace(scene.views[0], resolution=res)
+    cam = camera_from_view(scene, view)
+    haze = Medium(sigma_a=0.002, sigma_s=0.02, g=0.7)
+    single = VolumeSettings(multiple=0)
+    render(arrays, camera_from_view(scene, replace(view, resolution=(8, 8))),
+           RenderSettings(samples=1, direct="rays", medium=haze, volume=single))  # compile
+    rows, base = [], None
+    for name, medium in (("no medium (baseline)", None), ("haze, the sun's single scattering", haze)):
+        imgs, secs = [], []
+        for seed in (0, 1):
+            t0 = time.perf_counter()
+            r = render(arrays, cam, RenderSettings(samples=args.samples, direct="rays", seed=seed,
+                                                  medium=medium, volume=single))
+            secs.append(time.perf_counter() - t0)
+            imgs.append(r.image @ LUMINOUS)
+        mean = float(np.mean(imgs[0]))
+        noise = float(np.sqrt(np.mean((imgs[0] - imgs[1]) ** 2) / 2) / max(mean, 1e-300))
+        t = float(np.mean(secs))
+        base = t if base is None else base
+        rows.append([name, f"{t:.2f}", f"{t / base:.2f}", f"{r.stats['rays']['total'] / 1e6:.1f}",
+                     f"{mean:.4g}", f"{100 * noise:.1f} %", f"{peak_rss_mb():.0f}"])
+    table(["frame", "s / frame", "x baseline", "M rays", "mean Y cd/m2", "noise (rel. RMSE)", "peak MiB"], rows,
+          title=f"Sun shafts in the daylit office, {res[0]} x {res[1]}, {args.samples} samples per pixel, "
+                f"direct light by shadow rays (solve + H_direct {prep:.0f} s, not counted)")
 
 
 if __name__ == "__main__":
