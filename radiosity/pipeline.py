@@ -457,8 +457,9 @@ def _skipped(scene, emitter_info=None, beam_info=None) -> dict:
     from radiosity.transport.specular import has_specular
 
     if getattr(scene, "medium", None) is not None:
+        sun = ", the sun's shafts included" if getattr(scene, "sun", None) is not None else ""
         skipped["medium"] = ("the radiosity solve does not model the participating medium: the render "
-                             "models it (transmittance, single and multiple scattering)")
+                             f"models it (transmittance, single and multiple scattering{sun})")
     if not has_specular(scene.materials):
         skipped["specular_transfer"] = ("no mirror or pane in the scene (a glossy part rougher than "
                                         "the material rule's threshold is folded into the diffuse)")

@@ -75,6 +75,26 @@ def test_floor_under_the_sun_through_a_clear_pane():
     assert H.mean() == pytest.approx(0.5 * E_DN * math.cos(THETA) * t_slab(math.cos(THETA)), rel=0.01)
 
 
+def test_the_suns_shadow_rays_cross_an_unbounded_medium_to_the_scene_bounds():
+    """The pane-and-floor scene of the test above in an absorbing medium without a box
+    (sigma_a 0.2 per m): the sun's shadow ray is attenuated over its path inside the scene's
+    bounds (up to the plane z = 1: 1 / cos theta), the eye ray over its length t, so
+    L = rho / pi E_dn cos theta T_slab exp(-sigma_a (1 / cos theta + t)) (1 %). Fails if the
+    sun's ray runs to infinity in the medium (0) or is not attenuated."""
+    x0 = -math.tan(THETA)
+    quads = [rect(-3, 3, -3, 3, 0.0), rect(-6, x0, -6, 6, 1.0, facing=-1), rect(x0, 6, -6, 6, 1.0, facing=-1)]
+    scene = replace(quads_scene(quads, diffuse=[0.5, 0.0, 0.0], transmittance=[0.0, TAU, 0.0], ior=IOR,
+                                thin=[False, True, False]), sun=sun_light())
+    cam = Camera(eye=[-0.6, 0, 0.9], look_at=[-0.6, 0, 0], up=[0, 1, 0], fov=20, resolution=(6, 6))
+    img = Y(render(scene, cam, RenderSettings(samples=16, direct="rays", sampler="regular",
+                                              medium=Medium(sigma_a=0.2, sigma_s=0.0))).image)
+    o, d = pixel_rays(cam, sub=4)
+    t = 0.9 / -d[..., 2]
+    cos = math.cos(THETA)
+    expected = (0.5 / math.pi * E_DN * cos * t_slab(cos) * np.exp(-0.2 * (1 / cos + t))).mean(axis=-1)
+    np.testing.assert_allclose(img, expected, rtol=0.01)
+
+
 def test_sun_only_scene_has_lights():
     """A scene lit by the sun alone has shadow-ray sources (Lights.any), none of the choice."""
     scene = replace(quads_scene([rect(-1, 1, -1, 1, 0.0)], diffuse=0.5), sun=sun_light())
@@ -301,3 +321,33 @@ def test_indirect_gather_of_a_sunny_room_shows_the_sun_patch(sunny_room):
                                                    interpolate=False)).image)
     assert gat_img.mean() == pytest.approx(sol_img.mean(), rel=0.03)
     assert gat_img.max() > 0.5 * sol_img.max()  # the patch is there
+
+
+def test_render_views_builds_the_volume_map_once_for_all_views(sunny_room, tmp_path, monkeypatch):
+    """Two views of the sunny room in a scattering haze: `render_views` traces the volume
+    photon map once and hands the same map to both renders."""
+    import radiosity.results.render as bridge
+    import raytrace.integrator as integrator
+    import raytrace.volume as volume
+
+    scene, sol = sunny_room
+    small = replace(scene.views[0], resolution=(8, 6), samples=1)
+    scene = replace(scene, views=[small, replace(small, name="second", eye=[1.0, 2.5, 2.0])],
+                    medium=Medium(sigma_a=0.0, sigma_s=0.05))
+    calls, maps = [], []
+    real_trace, real_render = volume.trace_volume_photons, integrator.render
+
+    def trace(*a, **k):
+        calls.append(1)
+        return real_trace(*a, **k)
+
+    def spy(*a, **k):
+        maps.append(k.get("volume_map"))
+        return real_render(*a, **k)
+
+    monkeypatch.setattr(volume, "trace_volume_photons", trace)
+    monkeypatch.setattr(integrator, "render", spy)
+    monkeypatch.setattr(bridge, "volume_settings", lambda s: VolumeSettings(photons=2000))
+    bridge.render_views(scene, sol, tmp_path / "img")
+    assert len(calls) == 1 and len(maps) == 2
+    assert maps[0] is not None and maps[0] is maps[1]
