@@ -178,6 +178,25 @@ def test_sun_shaft_through_a_window_matches_the_single_scattering_integral(look,
         assert np.abs(img).max() < 1e-3 * ref
 
 
+def test_single_scattering_from_an_emitter_behind_a_lossless_pane_is_unchanged():
+    """An emitting panel (z = 2, facing down) over haze, with and without a horizontal pane at
+    z = 1.5 of index 1 and internal transmittance 1 (T_slab = 1 at every angle): both MIS
+    strategies of the medium's single scattering (the light-sampled shadow ray and the
+    phase-sampled ray) must cross the pane, so the images agree (0.5 %; the same random
+    numbers). Fails if the phase-sampled rays stop at the pane (its share, about 10 % here, lost)."""
+    quads = [rect(-1, 1, -1, 1, 2.0, facing=-1), rect(-3, 3, -3, 3, 0.0), rect(-3, 3, -3, 3, 1.5, facing=-1)]
+    medium = Medium(sigma_a=0.0, sigma_s=0.1, g=0.0)
+    cam = Camera(eye=[-1.5, 0, 1.0], look_at=[1.0, 0, 0.0], up=[0, 0, 1], fov=30, resolution=(8, 8))  # to the floor
+    settings = RenderSettings(samples=16, medium=medium, volume=VolumeSettings(single=2, multiple=0), max_depth=0)
+    imgs = []
+    for with_pane in (False, True):
+        q = quads if with_pane else quads[:2]
+        scene = quads_scene(q, emitted=np.array([100.0, 0, 0][:len(q)]), transmittance=np.array([0, 0, 1.0][:len(q)]),
+                            ior=1.0, thin=np.array([False, False, True][:len(q)]))
+        imgs.append(Y(render(scene, cam, settings).image))
+    assert imgs[1].mean() == pytest.approx(imgs[0].mean(), rel=0.005)
+
+
 # ---------------------------------------------------------------------------------------------
 # a sunny room through the pipeline: --direct rays and --indirect gather against the solution
 
