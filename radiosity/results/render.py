@@ -238,7 +238,7 @@ def medium_line(record: dict) -> str:
     """One log line saying what the render modelled of the medium (`VolumeMarch.describe`)."""
     vp = record.get("volume_photons") or {}
     ms = f"multiple scattering from {vp.get('stored', 0)} volume photons" if vp else "no multiple scattering"
-    sun = ", the sun's single scattering (sun shafts)" if record.get("sun") else ""
+    sun = "; the sun's too: sun shafts" if record.get("sun") else ""
     return (f"medium: sigma_a {record['sigma_a']}, sigma_s {record['sigma_s']} per m, g {record['g']:g}"
             f"{'' if record['box'] is None else ', in a box'}: transmittance, single scattering "
             f"(shadow rays{sun}), {ms} (the radiosity solve does not model the medium)")
