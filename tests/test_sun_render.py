@@ -48,19 +48,21 @@ def sun_light(theta=THETA, radius=None):
 # shadow rays: the sun through a clear pane
 
 
-def test_floor_under_the_sun_through_a_clear_pane():
+@pytest.mark.parametrize("sampling", ["all", "one"])
+def test_floor_under_the_sun_through_a_clear_pane(sampling):
     """A floor (rho 0.5) at z = 0 under a horizontal plane at z = 1: a clear pane for x < -tan
     theta, an opaque black sheet beyond. direct="rays": where the sun's ray crosses the pane the
     floor shows rho / pi E_dn cos theta T_slab(cos theta) (1 %: the disc's spread of cos is
     1e-5, and the solution's part is zero here); behind the sheet it is 0. Fails if the shadow
-    rays stop at the pane (0) or ignore its Fresnel slab transmittance (+20 %)."""
+    rays stop at the pane (0) or ignore its Fresnel slab transmittance (+22 %). The sun is
+    sampled by its own ray whichever the light sampling (not in the "one" choice)."""
     x0 = -math.tan(THETA)  # the floor's shadow edge is then at x = 0 (the sun toward -x)
     quads = [rect(-3, 3, -3, 3, 0.0), rect(-6, x0, -6, 6, 1.0, facing=-1), rect(x0, 6, -6, 6, 1.0, facing=-1)]
     scene = quads_scene(quads, diffuse=[0.5, 0.0, 0.0], transmittance=[0.0, TAU, 0.0], ior=IOR,
                         thin=[False, True, False])
     scene = replace(scene, sun=sun_light())
     cam = Camera(eye=[0, 0, 0.9], look_at=[0, 0, 0], up=[0, 1, 0], fov=90, resolution=(20, 20))
-    img = Y(render(scene, cam, RenderSettings(samples=4, direct="rays")).image)
+    img = Y(render(scene, cam, RenderSettings(samples=4, direct="rays", light_sampling=sampling)).image)
     o, d = pixel_rays(cam)
     x = (o + (0.9 / -d[..., 2])[..., None] * d)[:, :, 0, 0]  # the floor point at each pixel's centre
     lit, dark = x < -0.15, x > 0.15  # a pixel is 0.09 m wide on the floor
