@@ -91,8 +91,8 @@ the first hit of a camera path on a purely diffuse material (after any specular 
   on a material with a specular part, a gathered path's landing) reads the global map instead.
 
 A path ends on a miss (black background, or the ``environment``'s sky and ground:
-`raytrace.environment`; ``scene.environment`` unless `render` is given one), a back face of an opaque surface, a purely diffuse
-surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
+`raytrace.environment`; ``scene.environment`` unless `render` is given one), a back face of
+an opaque surface, a purely diffuse surface, at ``max_depth`` specular bounces, or when its weight drops below ``min_weight``
 (Cook's weight threshold; the light lost is below that weight times the radiance it would have
 found).
 

@@ -133,12 +133,10 @@ def shaft_radiance(o, d):
     with the medium's exp(-sigma_s ...) to the eye and to the pane (closed form in t)."""
     tan, cos = math.tan(THETA), math.cos(THETA)
     toward = np.array([-math.sin(THETA), 0.0, cos])
-    # where the ray leaves the box (the far wall / floor / ceiling)
-    with np.errstate(divide="ignore"):
-        tx = np.where(d[..., 0] > 0, (2 - o[..., 0]) / d[..., 0], np.where(d[..., 0] < 0, -o[..., 0] / d[..., 0], np.inf))
-        ty = np.where(d[..., 1] > 0, (2 - o[..., 1]) / d[..., 1], np.where(d[..., 1] < 0, -o[..., 1] / d[..., 1], np.inf))
-        tz = np.where(d[..., 2] > 0, (2 - o[..., 2]) / d[..., 2], np.where(d[..., 2] < 0, -o[..., 2] / d[..., 2], np.inf))
-    t_end = np.minimum(np.minimum(tx, ty), tz)
+    # where the ray leaves the box [0, 2]^3 (the far wall, the floor or the ceiling)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exits = np.where(d > 0, (2 - o) / d, np.where(d < 0, -o / d, np.inf))
+    t_end = exits.min(axis=-1)
     # the window-plane x of the sun ray from o + t d: a + b t
     a = o[..., 0] - (2 - o[..., 2]) * tan
     b = d[..., 0] + d[..., 2] * tan
