@@ -174,6 +174,7 @@ def render_sun(scene):
 
 
 def _environment(scene):
+    """The `raytrace.environment.Environment` of a scene with a ``[sky]`` or ``[sun]``, else None."""
     if getattr(scene, "sky", None) is None and getattr(scene, "sun", None) is None:
         return None
     from radiosity.daylight.sky_light import scene_environment
