@@ -8,6 +8,11 @@ triangle adds its weight times the environment's luminance toward its direction
 (`raytrace.integrator.render`'s ``environment``), so the sky shows through windows and in
 mirrors. The sun's disc is not in the table (its direct light is in the solution).
 
+Photons from the sky (`raytrace.photons.sky`) draw their directions with `sample`: a table
+cell (or the ground) in proportion to its share of ``int L dw``, then a direction uniform in
+solid angle within it (``dw = d(cos Z) d(phi)``, so uniform in the cell's (cos Z, phi)
+rectangle); `pdf` is that density (1/sr), the cell's mean luminance over `flux` per unit area.
+
 Units: cd/m2 (photometric, the same value on the three channels: a colourless sky).
 """
 
@@ -73,6 +78,77 @@ class Environment:
         sky = ((1 - fx) * ((1 - fy) * t[i0, j0] + fy * t[i0, j1])
                + fx * ((1 - fy) * t[i0 + 1, j0] + fy * t[i0 + 1, j1]))
         return np.where(mu > 0, sky, self.ground)
+
+    # -----------------------------------------------------------------------------------------
+    # sampling directions by luminance (for photons)
+
+    def _cells(self) -> tuple[np.ndarray, float, float]:
+        """(cell means (nc - 1, na) cd/m2 -- the mean of each cell's four corners --, the sky's
+        int L dw over the upper hemisphere, the ground's over the lower one), cd sr / m2."""
+        t = self.table
+        mean = 0.25 * (t[:-1] + t[1:] + np.roll(t[:-1], -1, axis=1) + np.roll(t[1:], -1, axis=1))
+        nc, na = t.shape
+        cell_sr = (1.0 / (nc - 1)) * (2 * np.pi / na)
+        return mean, float(mean.sum() * cell_sr), float(self.ground) * 2 * np.pi
+
+    def flux(self, area: float = 1.0) -> float:
+        """lm: ``area * int L dw`` over the whole sphere (sky and ground), the light that crosses
+        a disc of ``area`` m2 held perpendicular to each direction in turn (the mean weight of a
+        sky photon from a disc of that area)."""
+        _, sky, ground = self._cells()
+        return float(area) * (sky + ground)
+
+    def horizontal_illuminance(self) -> float:
+        """lux on an unobstructed horizontal plane facing up: ``int L cos Z dw`` over the sky,
+        by the trapezoid rule over the table's nodes (its interpolation is bilinear)."""
+        nc, na = self.table.shape
+        mu = np.linspace(0.0, 1.0, nc)
+        ring = self.table.mean(axis=1) * mu * 2 * np.pi
+        return float(np.trapezoid(ring, mu) if hasattr(np, "trapezoid") else np.trapz(ring, mu))
+
+    def sample(self, u) -> tuple[np.ndarray, np.ndarray]:
+        """Directions toward the sky or the ground drawn by luminance from u (m, 3) in [0, 1):
+        u[:, 0] picks a cell (or the ground) by its share of ``int L dw``, u[:, 1:3] the point
+        in it. Returns (dirs (m, 3) unit, pointing away from the scene toward the sky, pdf (m,)
+        1/sr). An environment that is black everywhere gives zero pdfs (and up)."""
+        u = np.asarray(u, dtype=np.float64).reshape(-1, 3)
+        m = len(u)
+        mean, sky, ground = self._cells()
+        total = sky + ground
+        nc, na = self.table.shape
+        if not total > 0:
+            return np.tile(self.up, (m, 1)), np.zeros(m)
+        cell_sr = (1.0 / (nc - 1)) * (2 * np.pi / na)
+        w = np.append(mean.ravel() * cell_sr, ground * 1.0)
+        cdf = np.cumsum(w)
+        cdf /= cdf[-1]
+        k = np.minimum(np.searchsorted(cdf, u[:, 0], side="right"), len(w) - 1)
+        on_ground = k == len(w) - 1
+        i, j = np.divmod(np.where(on_ground, 0, k), na)
+        mu = np.where(on_ground, -u[:, 1], (i + u[:, 1]) / (nc - 1))
+        phi = np.where(on_ground, 2 * np.pi * u[:, 2], 2 * np.pi * (j + u[:, 2]) / na)
+        s = np.sqrt(np.maximum(0.0, 1.0 - mu * mu))
+        e2 = np.cross(self.up, self.e1)
+        dirs = (mu[:, None] * self.up + (s * np.cos(phi))[:, None] * self.e1
+                + (s * np.sin(phi))[:, None] * e2)
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        dens = np.where(on_ground, ground / (2 * np.pi), mean.ravel()[np.where(on_ground, 0, k)])
+        return dirs, dens / total
+
+    def pdf(self, dirs) -> np.ndarray:
+        """(m,) 1/sr: the density `sample` draws unit directions (m, 3) with."""
+        dirs = np.atleast_2d(np.asarray(dirs, dtype=np.float64))
+        mean, sky, ground = self._cells()
+        total = sky + ground
+        if not total > 0:
+            return np.zeros(len(dirs))
+        nc, na = self.table.shape
+        mu = dirs @ self.up
+        e2 = np.cross(self.up, self.e1)
+        phi = np.mod(np.arctan2(dirs @ e2, dirs @ self.e1), 2 * np.pi)
+        i = np.clip((mu * (nc - 1)).astype(np.int64), 0, nc - 2)
+        j = np.clip((phi / (2 * np.pi) * na).astype(np.int64), 0, na - 1)
+        return np.where(mu > 0, mean[i, j], ground / (2 * np.pi)) / total
 
     def radiance(self, dirs) -> np.ndarray:
         """(m, 3) cd/m2 (the luminance on each channel) toward unit directions (m, 3)."""

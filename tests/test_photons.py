@@ -21,6 +21,7 @@ from raytrace.camera import Camera, camera_ray
 from raytrace.emitters import Isotropic, PointEmitter
 from raytrace.integrator import RenderSettings, render
 from raytrace.intersect import Intersector
+from raytrace.medium import Medium
 from raytrace.optics.fresnel import reflectance_scalar
 from raytrace.photons import PhotonScene, PhotonSettings, build_maps, trace
 from raytrace.photons.maps import PhotonMap
@@ -374,23 +375,6 @@ def test_shadow_photons_skip_shadow_rays_without_changing_the_image():
 # the medium hook (the Medium class itself is the media module's)
 
 
-class GreyFog:
-    """A homogeneous grey medium filling space: exponential free flights, isotropic phase."""
-
-    def __init__(self, sigma_a, sigma_s):
-        self.sigma_a, self.sigma_s = sigma_a, sigma_s
-
-    def sample_distance(self, o, d, t_max, rng):
-        t = rng.exponential(1.0 / (self.sigma_a + self.sigma_s), len(o))
-        return np.minimum(t, t_max), t < t_max
-
-    def sample_phase(self, d, rng):
-        z = 1 - 2 * rng.random(len(d))
-        r = np.sqrt(1 - z * z)
-        phi = 2 * np.pi * rng.random(len(d))
-        return np.c_[r * np.cos(phi), r * np.sin(phi), z]
-
-
 def test_purely_scattering_medium_keeps_the_furnace_flux_and_stores_volume_photons():
     """A closed furnace filled with a scattering medium of albedo 1: scattering only turns the
     photons, so the flux reaching the walls per unit area is still B = M / (1 - rho) (1.5 %),
@@ -400,10 +384,10 @@ def test_purely_scattering_medium_keeps_the_furnace_flux_and_stores_volume_photo
     tri = cube_faces([0, 0, 0], [1, 1, 1], inward=True)
     sc = triangle_scene(tri, np.zeros(12, int), diffuse=rho, emitted=np.full((12, 3), M / np.pi))
     ps = PhotonScene(sc)
-    res = trace(ps, 60_000, mode="global", seed=5, medium=GreyFog(0.0, 1.0))
+    res = trace(ps, 60_000, mode="global", seed=5, medium=Medium(sigma_a=0.0, sigma_s=1.0))
     assert res.hits.power[:, 1].sum() / 6.0 == pytest.approx(M / (1 - rho), rel=0.015)
     assert len(res.volume) > 0.3 * 60_000
-    absorbing = trace(ps, 60_000, mode="global", seed=5, medium=GreyFog(0.5, 0.5))
+    absorbing = trace(ps, 60_000, mode="global", seed=5, medium=Medium(sigma_a=0.5, sigma_s=0.5))
     assert absorbing.hits.power[:, 1].sum() < 0.8 * res.hits.power[:, 1].sum()
 
 

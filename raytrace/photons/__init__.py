@@ -9,16 +9,22 @@ What each map holds and who reads it (`raytrace.integrator`, ``indirect="gather"
 * global map (``photons`` mode): every diffuse hit of photons traced through all bounces,
   direct ones included, because it is read where the final-gather rays land, and there the
   whole diffuse radiance (direct, caustic and indirect) is wanted;
-* shadow map: the global trace's direct photons and its shadow photons, to skip shadow rays
-  where every neighbour of a source agrees (``shadow_photons``);
-* volume map: photons scattered in a participating medium (``medium``; see `tracing`).
+* shadow map: the global trace's direct (straight) photons and its shadow photons of the
+  `Lights` sources (not the sun's or the sky's: ``n_sources`` counts the `Lights` sources), to
+  skip shadow rays where every neighbour of a source agrees (``shadow_photons``);
+* volume map: a `VolumePhotonMap` of the photons scattered in a participating medium after
+  their first straight flight (``medium``; see `tracing`), the map `raytrace.volume` reads too
+  (`raytrace.volume_photons.trace_volume_photons`).
+
+Sources: the luminaires, and the sun (``RenderScene.sun``) and the sky
+(``RenderScene.environment``) where the scene has them (`raytrace.photons.sources`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .maps import PhotonMap, ShadowMap
+from .maps import PhotonMap, ShadowMap, VolumePhotonMap
 from .projection import ProjectionMap
 from .tracing import PhotonHits, PhotonScene, ShadowPhotons, TraceResult, trace
 
@@ -65,8 +71,9 @@ class PhotonMaps:
 
     global_map: PhotonMap | None = None
     caustic_map: PhotonMap | None = None
-    volume_map: PhotonMap | None = None
+    volume_map: VolumePhotonMap | None = None
     shadow_map: ShadowMap | None = None
+    #: the `Lights` sources (the shadow map's: area group, point lights); the sun and sky follow
     n_sources: int = 0
     stats: dict = field(default_factory=dict)
 
@@ -85,7 +92,7 @@ def build_maps(scene, settings: PhotonSettings | None = None, *, need_global: bo
     t0 = time.perf_counter()
     ps = PhotonScene(scene, threads=threads)
     radius = s.max_radius if s.max_radius is not None else MAX_RADIUS_FRACTION * scene.diagonal
-    out = PhotonMaps(n_sources=len(ps.sources))
+    out = PhotonMaps(n_sources=ps.n_lights)
     stats = {}
     if (need_global or s.shadow_photons) and s.global_photons:
         res = trace(ps, s.global_photons, mode="global", seed=s.seed, medium=medium,
@@ -94,7 +101,8 @@ def build_maps(scene, settings: PhotonSettings | None = None, *, need_global: bo
         if need_global:
             out.global_map = PhotonMap(res.hits, k=s.k, max_radius=radius)
         if s.shadow_photons:
-            out.shadow_map = ShadowMap(res.hits.subset(res.hits.direct), res.shadows, k=s.k, max_radius=radius)
+            lit = res.hits.direct & (res.hits.source < ps.n_lights)  # the sun's and sky's: not here
+            out.shadow_map = ShadowMap(res.hits.subset(lit), res.shadows, k=s.k, max_radius=radius)
     if need_caustic and s.caustic_photons and bool(ps.scatters.any()):
         t1 = time.perf_counter()
         proj = ProjectionMap(ps)
@@ -105,11 +113,13 @@ def build_maps(scene, settings: PhotonSettings | None = None, *, need_global: bo
     if medium is not None and s.volume_photons:
         res = trace(ps, s.volume_photons, mode="volume", seed=s.seed + 2, medium=medium)
         stats["volume"] = res.stats
-        out.volume_map = PhotonMap(res.volume, k=s.k, max_radius=radius)
+        v = res.volume
+        out.volume_map = VolumePhotonMap(v.position, v.direction, v.power, medium, s.k, radius, int(s.volume_photons),
+                                         res.stats)
     stats["seconds"] = time.perf_counter() - t0
     out.stats = stats
     return out
 
 
-__all__ = ["PhotonHits", "PhotonMap", "PhotonMaps", "PhotonScene", "PhotonSettings", "ProjectionMap",
+__all__ = ["PhotonHits", "PhotonMap", "VolumePhotonMap", "PhotonMaps", "PhotonScene", "PhotonSettings", "ProjectionMap",
            "ShadowMap", "ShadowPhotons", "TraceResult", "build_maps", "trace"]

@@ -6,6 +6,8 @@
   photon (Christensen 1999, "Faster photon map global illumination") and read at the nearest
   precomputed photon on a surface facing the same way -- what the final gather reads, where a
   blurred estimate is enough and the full one would cost k neighbours per gather ray;
+* `VolumePhotonMap.in_scattered(points, view_dirs)`: the volume map's in-scattered radiance
+  (`raytrace.photons.estimate.volume_radiance`, the one copy of that estimate);
 * `ShadowMap.visibility(points)`: per source, whether the k nearest direct and shadow photons of
   that source are all direct (the source is visible: 1), all shadow photons (hidden: 0) or mixed
   or absent (-1: trace a shadow ray) -- Jensen's shadow photons.
@@ -14,6 +16,8 @@ Queries run in chunks of `QUERY_CHUNK` points on every core (``workers=-1``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -120,24 +124,53 @@ class PhotonMap:
             out[s] = res
         return out
 
-    def in_scattered(self, points: np.ndarray, view_dirs: np.ndarray, phase) -> np.ndarray:
-        """(m, 3) cd/m2 per metre (sigma_s L_i, `estimate.volume_radiance`) at points (m, 3) m
-        of eye rays with unit directions view_dirs (m, 3); ``phase`` maps the cosine between a
-        photon's direction of travel and the direction toward the eye (-view_dirs) to 1/sr."""
-        p = np.asarray(points, dtype=np.float64)
-        out = np.zeros((len(p), 3))
-        if self.tree is None or not len(p):
+
+@dataclass
+class VolumePhotonMap:
+    """Photons stored where they scattered in a participating medium (np of them) and their kd-tree.
+
+    positions : (np, 3) float64 m; directions : (np, 3) unit, the travel direction arriving;
+    power : (np, 3) float64 lm (the scattered flux); medium : the `raytrace.medium.Medium` (its
+    phase function); k : int; max_radius : float m; emitted : int, photons shot; stats : dict
+    """
+
+    positions: np.ndarray
+    directions: np.ndarray
+    power: np.ndarray
+    medium: object
+    k: int = 50
+    max_radius: float = 1.0
+    emitted: int = 0
+    stats: dict | None = None
+
+    def __post_init__(self):
+        self.tree = _tree(self.positions) if len(self.positions) else None
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    def in_scattered(self, points, view_dirs) -> np.ndarray:
+        """(m, 3) cd/m3: S = sigma_s L_i at points (m, 3) m toward the viewer of rays travelling
+        along unit view_dirs (m, 3) (the light leaves along -view_dirs): the k nearest photons
+        within ``max_radius`` (r the k-th distance, or ``max_radius`` where fewer are found),
+        `estimate.volume_radiance` with the medium's phase function of the cosine between a
+        photon's travel direction and -view_dirs."""
+        x = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        v = np.asarray(view_dirs, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros((len(x), 3))
+        if self.tree is None or not len(x):
             return out
-        h = self.hits
-        for a in range(0, len(p), QUERY_CHUNK):
-            s = slice(a, min(a + QUERY_CHUNK, len(p)))
-            d, i = self._query(p[s])
-            found = np.isfinite(d)
-            ii = np.where(found, i, 0)
-            cos = -np.einsum("mkc,mc->mk", h.direction[ii], view_dirs[s])
-            full = found[:, -1]
-            radius = np.where(full, np.where(full, d[:, -1], 0.0), self.max_radius)
-            out[s] = volume_radiance(d, radius, h.power[ii], np.asarray(phase(cos)), found)
+        k = min(int(self.k), len(self.positions))
+        for a in range(0, len(x), QUERY_CHUNK):
+            s = slice(a, min(a + QUERY_CHUNK, len(x)))
+            dist, idx = self.tree.query(x[s], k=k, distance_upper_bound=self.max_radius, workers=-1)
+            dist = dist.reshape(len(dist), -1)
+            idx = idx.reshape(len(idx), -1)
+            found = np.isfinite(dist)
+            r = np.where(found[:, -1], dist[:, -1], self.max_radius)
+            safe = np.where(found, idx, 0)
+            cos = -np.einsum("mkj,mj->mk", self.directions[safe], v[s])  # travel . (-view)
+            out[s] = volume_radiance(dist, r, self.power[safe], np.asarray(self.medium.phase(cos)), found)
         return out
 
 

@@ -1,0 +1,232 @@
+"""Photon sources at infinity (`raytrace.photons.sources`: the sun through its portal, the sky and
+the ground from a disc), the pane rule for photons (straight paths through clear panes are the
+shadow rays' light: direct, not caustic, not in the volume map) and the one tracer's volume map
+(`raytrace.volume_photons.trace_volume_photons` over `raytrace.photons.tracing.trace`).
+
+Every check is a closed form; tolerances are a few standard errors of the Monte Carlo estimate
+at the counts used here (stated where used).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from raytrace.emitters import Isotropic, PointEmitter
+from raytrace.environment import Environment
+from raytrace.medium import Medium
+from raytrace.optics import fresnel
+from raytrace.photons import PhotonScene, PhotonSettings, build_maps, trace
+from raytrace.photons.maps import PhotonMap
+from raytrace.sun import SunLight
+from raytrace.volume_photons import trace_volume_photons
+from test_photons import triangle_scene
+
+E_SUN = 80_000.0  # lux, direct normal
+
+
+def quad(x0, x1, y0, y1, z, up=True):
+    """(2, 3, 3) triangles of a horizontal rectangle, normal +z (up) or -z."""
+    a, b, c, d = [x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]
+    t = [[a, b, c], [a, c, d]] if up else [[a, c, b], [a, d, c]]
+    return np.array(t, dtype=np.float64)
+
+
+def sun_travel(elevation_deg, azimuth_deg=0.0):
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return -np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+
+
+def floor_estimate(hits, pts, k=100, radius=0.3):
+    """(m,) lux (green) of the cone-filtered k-nearest estimate at floor points (m, 3), facing up."""
+    return PhotonMap(hits, k=k, max_radius=radius).irradiance(pts, np.tile([0, 0, 1.0], (len(pts), 1)))[:, 1]
+
+
+def grid_points(x0, x1, y0, y1, n=15):
+    g = np.linspace(0, 1, n)
+    X, Y = np.meshgrid(x0 + g * (x1 - x0), y0 + g * (y1 - y0))
+    return np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)]
+
+
+# ---------------------------------------------------------------------------------------------
+# the sun
+
+
+def test_sun_photons_on_an_open_floor_and_under_a_half_roof():
+    """A 2 m x 2 m floor under the sun at 40 degrees elevation: E = E_dn sin(40 deg). The
+    photons that land on it carry E times its area (60 000 photons, all aimed at the floor by
+    the portal: the sum's noise is the portal's open-cell count only, 0.5 % tolerance) and the
+    k-nearest estimate averaged over 225 interior points is E within 3 % (k = 100: ~14 % per
+    point, the points' discs overlapping: about the Poisson noise of the photons under them,
+    ~1 %). Under a roof over x < 0 (opaque, 1 m up, the sun's
+    azimuth along the roof's edge): no light farther than the search radius into the shadow,
+    E beside it (3 %; the lit half's photon sum 2 %); the sun's photons stay out of the shadow map (its sources are the
+    luminaires: n_sources = 1 here, the empty area group)."""
+    floor = quad(-1, 1, -1, 1, 0.0)
+    sun = SunLight(sun_travel(40.0, 90.0), E_SUN, angular_radius=0.0)
+    E = E_SUN * math.sin(math.radians(40.0))
+    sc = replace(triangle_scene(floor, np.zeros(2, int), diffuse=0.5), sun=sun)
+    ps = PhotonScene(sc)
+    assert ps.sun_index == ps.n_lights == 1
+    res = trace(ps, 60_000, mode="global", seed=1)
+    h = res.hits
+    assert h.direct.all() and not h.caustic.any() and (h.source == 1).all()
+    assert h.power[:, 1].sum() / 4.0 == pytest.approx(E, rel=0.005)
+    assert floor_estimate(h, grid_points(-0.7, 0.7, -0.7, 0.7)).mean() == pytest.approx(E, rel=0.03)
+    # half roof: x in [-1.5, 0], 1 m up, long enough along y to shade the floor's half (the sun
+    # comes from +y: the shadow's edge is x = 0 on the floor)
+    roof = quad(-1.5, 0.0, -0.2, 2.6, 1.0)
+    sc2 = replace(triangle_scene(np.concatenate([floor, roof]), np.array([0, 0, 1, 1]), diffuse=[0.5, 0.3]),
+                  sun=sun)
+    maps = build_maps(sc2, PhotonSettings(global_photons=80_000, caustic_photons=0, shadow_photons=True, k=100,
+                                          max_radius=0.3))
+    on_floor = maps.global_map.hits.position[:, 2] < 1e-9
+    hf = maps.global_map.hits.subset(on_floor)
+    assert np.all(hf.position[:, 0] > -1e-6)  # nothing in the shadow
+    shade = floor_estimate(hf, grid_points(-0.9, -0.35, -0.7, 0.7))
+    assert np.all(shade == 0)
+    lit = floor_estimate(hf, grid_points(0.35, 0.8, -0.7, 0.7))
+    assert lit.mean() == pytest.approx(E, rel=0.03)
+    assert hf.power[:, 1].sum() / 2.0 == pytest.approx(E, rel=0.02)  # a third of 80 000: 0.6 %
+    assert maps.n_sources == 1 and len(maps.shadow_map.source) == 0  # no luminaire: nothing in it
+
+
+def test_sun_through_a_clear_pane_is_direct_and_off_a_mirror_is_caustic():
+    """Pane: a clear pane (thin, tau 0.9, ior 1.5) over a floor: the photons that reach the floor
+    straight through it are direct (not caustic) and carry E T_slab(cos) per unit area (the
+    Fresnel slab law of the shadow rays; 1 %), the caustic trace stores none of them. Mirror: a
+    vertical mirror (specular 0.9, 1 m2) facing the sun at 45 degrees sends E cos(45) 0.9 A onto
+    the floor in front of it as caustic photons (not direct): the caustic trace through the
+    sun's specular portal carries that flux within 1 % (40 000 photons all aimed at the mirror)
+    and so do the global trace's caustic photons (2 %)."""
+    floor = quad(-1, 1, -1, 1, 0.0)
+    pane = quad(-1.5, 1.5, -1.5, 1.5, 0.5)
+    el = 50.0
+    sun = SunLight(sun_travel(el, 30.0), E_SUN, angular_radius=0.0)
+    sc = replace(triangle_scene(np.concatenate([floor, pane]), np.array([0, 0, 1, 1]), diffuse=[0.4, 0.0],
+                                transmittance=[0.0, 0.9], thin=np.array([False, False, True, True])), sun=sun)
+    cos = math.sin(math.radians(el))
+    _, T = fresnel.slab(np.array([cos]), np.array([1.5]), np.array([0.9]))
+    ps = PhotonScene(sc)
+    assert ps.pane.tolist() == [False, False, True, True]
+    h = trace(ps, 60_000, mode="global", seed=2).hits
+    on = h.position[:, 2] < 1e-9
+    straight = on & h.direct
+    assert not h.caustic[straight].any()
+    assert h.power[straight, 1].sum() / 4.0 == pytest.approx(E_SUN * cos * float(T[0]), rel=0.01)
+    assert h.bounces[straight].min() == 1  # they did pass the pane
+    caustic = trace(ps, 40_000, mode="caustic", seed=3).hits
+    assert len(caustic) == 0
+    # a mirror wall at x = 0 facing +x; the sun comes from +x at 45 degrees
+    mirror = np.array([[[0, -0.5, 0], [0, 0.5, 0], [0, 0.5, 1]], [[0, -0.5, 0], [0, 0.5, 1], [0, -0.5, 1]]], float)
+    ground = quad(0.0, 3.0, -1.5, 1.5, 0.0)
+    sun2 = SunLight(sun_travel(45.0, 0.0), E_SUN, angular_radius=0.0)
+    sc2 = replace(triangle_scene(np.concatenate([ground, mirror]), np.array([0, 0, 1, 1]), diffuse=[0.5, 0.0],
+                                 specular=[0.0, 0.9]), sun=sun2)
+    ps2 = PhotonScene(sc2)
+    expect = E_SUN * math.cos(math.radians(45.0)) * 0.9 * 1.0
+    ch = trace(ps2, 40_000, mode="caustic", seed=4).hits
+    assert len(ch) and ch.caustic.all() and not ch.direct.any()
+    assert ch.power[:, 1].sum() == pytest.approx(expect, rel=0.01)
+    gh = trace(ps2, 80_000, mode="global", seed=5).hits
+    assert gh.power[gh.caustic, 1].sum() == pytest.approx(expect, rel=0.02)
+    assert not (gh.caustic & gh.direct).any()
+
+
+# ---------------------------------------------------------------------------------------------
+# the sky
+
+
+@pytest.mark.parametrize("sky", ["uniform", "overcast"])
+def test_floor_under_a_sky(sky):
+    """A 2 m x 2 m floor (no walls) under a sky: a uniform sky of luminance L gives E = pi L;
+    the CIE overcast sky L(Z) = L_z (1 + 2 cos Z) / 3 (tabulated with `Environment.tabulate`)
+    gives E = 7 pi L_z / 9. The sum of the photons on the floor over its area within 2.5 %
+    (120 000 photons, two thirds from the sky, a third of those land: 0.75 % noise), the
+    k-nearest estimate averaged over 225 interior points within 3 %. The ground (2000 cd/m2) lights a square
+    facing down under the floor with pi x 2000 (2.5 %, 0.9 % noise; its photons that meet the
+    floor's back are absorbed there)."""
+    Lz, Lg = 4000.0, 2000.0
+    if sky == "uniform":
+        env = Environment.tabulate(lambda d: np.full(len(d), Lz), [0, 0, 1], ground=Lg)
+        E = math.pi * Lz
+    else:
+        env = Environment.tabulate(lambda d: Lz * (1 + 2 * d[:, 2]) / 3, [0, 0, 1], ground=Lg)
+        E = 7 * math.pi * Lz / 9
+    assert env.horizontal_illuminance() == pytest.approx(E, rel=1e-3)
+    tri = np.concatenate([quad(-1, 1, -1, 1, 0.0), quad(-1, 1, -1, 1, -0.5, up=False)])
+    sc = replace(triangle_scene(tri, np.zeros(4, int), diffuse=0.5), environment=env)
+    ps = PhotonScene(sc)
+    assert ps.sky_index == 1
+    h = trace(ps, 120_000, mode="global", seed=6).hits
+    up = h.normal[:, 2] > 0
+    assert h.direct.all() and (h.source == 1).all()
+    assert h.power[up, 1].sum() / 4.0 == pytest.approx(E, rel=0.025)
+    assert h.power[~up, 1].sum() / 4.0 == pytest.approx(math.pi * Lg, rel=0.025)
+    assert floor_estimate(h.subset(up), grid_points(-0.7, 0.7, -0.7, 0.7)).mean() == pytest.approx(E, rel=0.03)
+
+
+def test_environment_sampling_density_matches_its_pdf():
+    """`Environment.sample` draws directions with the density `pdf` reports (1/sr): the mean of
+    L / pdf is the environment's int L dw (`flux` per unit area, 0.3 %: the weights vary only
+    with L over its cell mean), and the fraction of samples below the horizon is the ground's
+    share 2 pi L_g / int L dw (0.5 % absolute)."""
+    env = Environment.tabulate(lambda d: 1000 * (1 + 2 * d[:, 2]) / 3 + 300 * np.maximum(d[:, 0], 0), [0, 0, 1],
+                               ground=200.0)
+    rng = np.random.default_rng(0)
+    d, pdf = env.sample(rng.random((200_000, 3)))
+    np.testing.assert_allclose(env.pdf(d), pdf, rtol=1e-12)
+    assert (env.luminance(d) / pdf).mean() == pytest.approx(env.flux(), rel=0.003)
+    assert (d[:, 2] < 0).mean() == pytest.approx(2 * math.pi * 200 / env.flux(), abs=0.005)
+
+
+# ---------------------------------------------------------------------------------------------
+# the one volume map
+
+
+@pytest.mark.parametrize("pane", [False, True])
+def test_volume_map_of_a_point_source_in_an_infinite_coloured_medium(pane):
+    """An isotropic point source (flux Phi) in an unbounded homogeneous medium, coloured (albedo
+    0.75, 0.5, 0.17 per channel) and nothing to escape to (bounds 1000 optical depths away):
+    after scattering event j the photon's expected power is Phi albedo^j per channel, and the map
+    holds every event after the first (the first is straight: single scattering, the shadow
+    rays'), so its total is Phi albedo^2 / (1 - albedo) per channel (150 000 photons; 2 %:
+    the spread over seeds is 0.65 % on red, whose power the luminous roulette leaves noisiest). The old loop stored the incoming power at every
+    collision, first included. With an invisible clear pane (thin, ior 1, tau 1: T = 1, R = 0)
+    0.3 m from the source the total is the same: a photon that crosses it is still straight, so
+    its first event there is not stored (counting it would add Phi albedo x ~0.3)."""
+    light = PointEmitter(position=np.zeros(3), table=Isotropic(10.0))
+    speck = np.array([[[500.0, 500, 500], [500.1, 500, 500], [500, 500.1, 500]]])  # out of reach
+    tri, thin = speck, np.array([False])
+    if pane:
+        tri = np.concatenate([speck, quad(-900, 900, -900, 900, 0.3)])
+        thin = np.array([False, True, True])
+    sc = triangle_scene(tri, np.r_[0, np.ones(len(tri) - 1, int)], diffuse=[0.0, 0.0][:1 + pane],
+                        transmittance=[0.0, 1.0][:1 + pane], ior=1.0, thin=thin, point_lights=(light,))
+    medium = Medium(sigma_a=[0.2, 0.3, 0.5], sigma_s=[0.6, 0.3, 0.1])
+    alb = medium.albedo
+    vm = trace_volume_photons(sc, medium, 150_000, seed=3, bounds=(np.full(3, -1e3), np.full(3, 1e3)))
+    got = vm.power.sum(axis=0) / light.flux()
+    np.testing.assert_allclose(got, alb ** 2 / (1 - alb), rtol=0.02)
+    assert vm.emitted == 150_000 and len(vm) == vm.stats["stored"]
+    if pane:
+        crossed = vm.positions[:, 2] > 0.3
+        assert 0.2 < crossed.mean() < 0.8  # photons did cross the pane
+
+
+def test_shadow_photons_start_behind_a_clear_pane():
+    """A point light above a clear pane over a floor: the floor is lit through the pane (the
+    shadow rays pass it), so the shadow map calls the floor under the light visible (1) and
+    never hidden: the first-hit rays continue behind the floor, not behind the pane, and the
+    floor's photons that came through the pane are direct."""
+    light = PointEmitter(position=np.array([0.0, 0.0, 2.0]), table=Isotropic(100.0))
+    tri = np.concatenate([quad(-2, 2, -2, 2, 0.0), quad(-3, 3, -3, 3, 1.0)])
+    sc = triangle_scene(tri, np.array([0, 0, 1, 1]), diffuse=[0.5, 0.0], transmittance=[0.0, 0.9],
+                        thin=np.array([False, False, True, True]), point_lights=(light,))
+    maps = build_maps(sc, PhotonSettings(global_photons=60_000, caustic_photons=0, shadow_photons=True, k=20))
+    pts = grid_points(-1.0, 1.0, -1.0, 1.0, 9)
+    vis = maps.shadow_map.visibility(pts, np.tile([0, 0, 1.0], (len(pts), 1)), maps.n_sources)[:, 1]
+    assert (vis == 1).mean() > 0.9 and not (vis == 0).any()
