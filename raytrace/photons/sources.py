@@ -21,8 +21,9 @@ the whole environment through the disc) and is nearly constant (L over the mean 
 cell). Every ray that meets the bounding sphere crosses the disc, so the estimate is unbiased;
 the price is efficiency: a photon meets the scene with probability (the scene's area projected
 along w) / (pi R^2) -- about 1/4 averaged over directions for a flat floor, 1/4 to 1/2 for a box
--- and enters a closed room only through its windows, a fraction of that of the order of
-window area / (4 R^2) (measured on the daylit office by `benchmarks/photon_sources.py`). The
+-- and enters a closed room only through its windows: on the daylit office (8.6 m2 of glazing,
+R = 3.9 m) 5 % of the sky's photons land inside, against 74 % of the sun's through its portal
+(`benchmarks/photon_sources.py`). The
 ground is in (its constant luminance over the lower hemisphere), so an outdoor floor lit from
 below is lit on its back (absorbed) and a room's window also lets the ground's light in.
 
