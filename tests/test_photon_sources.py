@@ -230,3 +230,17 @@ def test_shadow_photons_start_behind_a_clear_pane():
     pts = grid_points(-1.0, 1.0, -1.0, 1.0, 9)
     vis = maps.shadow_map.visibility(pts, np.tile([0, 0, 1.0], (len(pts), 1)), maps.n_sources)[:, 1]
     assert (vis == 1).mean() > 0.9 and not (vis == 0).any()
+
+
+def test_photons_leaving_an_unbounded_medium_end_at_the_scene_bounds():
+    """A point light in an unbounded purely scattering medium (albedo 1: without an end a photon
+    scatters until the event limit) with nothing around it: photons that leave the bounds (a 2 m
+    box) end there, so every stored event lies inside it, and few photons come back to scatter
+    twice (optical depth 0.1 to the wall: about 10 % scatter once, ~1 % twice; 20 % allowed)."""
+    light = PointEmitter(position=np.zeros(3), table=Isotropic(10.0))
+    speck = np.array([[[50.0, 50, 50], [50.1, 50, 50], [50, 50.1, 50]]])
+    sc = triangle_scene(speck, np.zeros(1, int), diffuse=0.0, point_lights=(light,))
+    vm = trace_volume_photons(sc, Medium(sigma_a=0.0, sigma_s=0.1), 20_000, seed=1,
+                              bounds=(np.full(3, -1.0), np.full(3, 1.0)))
+    assert 0 < len(vm) < 0.2 * 20_000
+    assert np.all(np.abs(vm.positions) <= 1.0 + 1e-9)
