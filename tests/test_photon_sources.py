@@ -23,7 +23,7 @@ from raytrace.photons import PhotonScene, PhotonSettings, build_maps, trace
 from raytrace.photons.maps import PhotonMap
 from raytrace.sun import SunLight
 from raytrace.volume_photons import trace_volume_photons
-from test_photons import triangle_scene
+from test_photons import cube_faces, triangle_scene
 
 E_SUN = 80_000.0  # lux, direct normal
 
@@ -244,3 +244,31 @@ def test_photons_leaving_an_unbounded_medium_end_at_the_scene_bounds():
                               bounds=(np.full(3, -1.0), np.full(3, 1.0)))
     assert 0 < len(vm) < 0.2 * 20_000
     assert np.all(np.abs(vm.positions) <= 1.0 + 1e-9)
+
+
+def test_volume_map_of_a_scattering_furnace_holds_all_but_the_straight_light():
+    """A closed unit cube whose walls emit M = 100 lm/m2 and reflect rho = 0.5, filled with a
+    purely scattering isotropic medium (sigma_s = 1 per m): the radiance is B / pi everywhere
+    (B = M / (1 - rho)), so S = sigma_s L_i = B / pi; the map leaves out the straight part, the
+    walls' emission M / pi arriving unscattered, sigma_s (M / pi) <exp(-sigma_s r)> over the
+    directions (r the distance to the wall; a quadrature of 4000 directions per point). Over
+    125 points in the cube's inner half (beyond the boundary bias's reach) the map's mean S is
+    that difference within 3 % (200 000 photons, k = 200: ~1 % noise); storing the straight
+    events too would give B / pi, 35 % more."""
+    rho, M = 0.5, 100.0
+    tri = cube_faces([0, 0, 0], [1, 1, 1], inward=True)
+    sc = triangle_scene(tri, np.zeros(12, int), diffuse=rho, emitted=np.full((12, 3), M / math.pi))
+    maps = build_maps(sc, PhotonSettings(global_photons=0, caustic_photons=0, volume_photons=200_000, k=200,
+                                         max_radius=0.2), medium=Medium(sigma_a=0.0, sigma_s=1.0))
+    g = np.linspace(0.25, 0.75, 5)
+    pts = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
+    S = maps.volume_map.in_scattered(pts, np.tile([1.0, 0, 0], (len(pts), 1)))[:, 1]
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(4000, 3))
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    with np.errstate(divide="ignore"):
+        r = np.min(np.where(w[None] > 0, (1 - pts[:, None]) / w[None], np.where(w[None] < 0, -pts[:, None] / w[None],
+                                                                                  np.inf)), axis=2)
+    straight = M / math.pi * np.exp(-r).mean(axis=1)
+    expect = M / (1 - rho) / math.pi - straight
+    assert S.mean() == pytest.approx(expect.mean(), rel=0.03)

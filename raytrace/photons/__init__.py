@@ -115,7 +115,7 @@ def build_maps(scene, settings: PhotonSettings | None = None, *, need_global: bo
         stats["volume"] = res.stats
         v = res.volume
         out.volume_map = VolumePhotonMap(v.position, v.direction, v.power, medium, s.k, radius, int(s.volume_photons),
-                                         res.stats)
+                                         dict(res.stats, stored=len(v)))
     stats["seconds"] = time.perf_counter() - t0
     out.stats = stats
     return out
