@@ -294,7 +294,9 @@ def test_point_light_in_a_black_room_matches_the_single_scattering_integral():
     stratified per ray and per pixel); multiple scattering (volume map) adds a few per cent:
     the map's second and higher orders carry about albedo x optical depth (0.67 x 0.1) of the
     first order's flux, and this view, turned away from the light, sees the first order at about
-    half its room average: 4.4 % measured at 50000 photons, 4.8 % at 200000 (2 to 12 % accepted;
+    half its room average: 6.6 % measured at 50000 photons (the unified tracer; the map holds
+    only about 110 photons then, so the figure moves with the seed), 4.8 % at 200000 (2 to 12 %
+    accepted;
     0 would mean no map). A cone spotlight at the same place (distances drawn by its intensity
     along the ray): the image mean within 2 % of the quadrature's, the median lit pixel within
     3 %, and no light outside the beam."""
