@@ -41,7 +41,7 @@ class ProjectionMap:
         u = np.stack([(r + (a + 0.5) / s) / rows, (c + (b + 0.5) / s) / cols], axis=-1).reshape(-1, 2)
         cell = (r * cols + c).reshape(-1)
         for j, src in enumerate(ps.sources):
-            if j == 0 or src is None:
+            if j == 0 or src is None or j >= ps.n_lights:  # the sun's own portal is its map
                 continue
             o, d, _ = src.sample(u)
             h = ps.isect.intersect(o, d, tmin=ps.offset)
