@@ -272,3 +272,80 @@ def test_volume_map_of_a_scattering_furnace_holds_all_but_the_straight_light():
     straight = M / math.pi * np.exp(-r).mean(axis=1)
     expect = M / (1 - rho) / math.pi - straight
     assert S.mean() == pytest.approx(expect.mean(), rel=0.03)
+
+
+# ---------------------------------------------------------------------------------------------
+# the sky is seen by the render's rays, not sampled by shadow rays
+
+
+def _floor_to_wall_factor(a, y0, y1, h, n=400):
+    """The view factor from a floor point (its normal +z) at distance a from a vertical wall
+    (normal toward the point) spanning y0..y1 (the point at y = 0) and 0..h in height, by the
+    midpoint rule over the wall: F = int cos1 cos2 / (pi r^2) dA."""
+    y = y0 + (np.arange(n) + 0.5) / n * (y1 - y0)
+    z = (np.arange(n) + 0.5) / n * h
+    Y, Z = np.meshgrid(y, z)
+    r2 = a * a + Y * Y + Z * Z
+    return float(np.sum(Z * a / (math.pi * r2 * r2)) * (y1 - y0) * h / n ** 2)
+
+
+def test_gather_sees_the_sky_in_a_mirror_once():
+    """A floor (rho 0.5) before a tall mirror wall (specular 0.9) under a uniform sky of
+    luminance L, rendered with ``indirect="gather"``: at a floor point a distance a from the
+    mirror the irradiance is pi L (1 - (1 - s) F_m), F_m the view factor to the mirror (the
+    mirror shows the sky, times s, where it hides it): the gather rays find the sky by way of
+    the mirror. The sky's photons make no caustic map (it would count that light twice: about
+    +40 % here). The floor's luminance rho / pi E within 3 % (16 spp x 16 gather rays on 64
+    pixels: 0.5 % noise)."""
+    from raytrace.camera import Camera
+    from raytrace.integrator import RenderSettings, render
+
+    L, s, rho, a = 1000.0, 0.9, 0.5, 0.5
+    floor = quad(0.0, 4.0, -2.0, 2.0, 0.0)
+    mirror = np.array([[[0, -2, 0], [0, 2, 0], [0, 2, 4]], [[0, -2, 0], [0, 2, 4], [0, -2, 4]]], float)
+    env = Environment.tabulate(lambda d: np.full(len(d), L), [0, 0, 1], ground=0.0)
+    sc = replace(triangle_scene(np.concatenate([floor, mirror]), np.array([0, 0, 1, 1]), diffuse=[rho, 0.0],
+                                specular=[0.0, s]), environment=env)
+    ps = PhotonScene(sc)
+    assert ps.source_flux("caustic")[ps.sky_index] == 0.0 and ps.source_flux("global")[ps.sky_index] > 0
+    cam = Camera(eye=[a, 0.0, 3.0], look_at=[a, 0.0, 0.0], up=[1, 0, 0], fov=1.0, resolution=(8, 8))
+    st = RenderSettings(samples=16, indirect="gather",
+                        photons=PhotonSettings(global_photons=0, caustic_photons=20_000, gather=16))
+    img = render(sc, cam, st).image
+    F = _floor_to_wall_factor(a, -2.0, 2.0, 4.0)
+    assert 0.3 < F < 0.5
+    expect = rho / math.pi * math.pi * L * (1 - (1 - s) * F)
+    assert img[..., 1].mean() == pytest.approx(expect, rel=0.03)
+
+
+def test_the_sky_single_scattering_is_in_the_volume_map():
+    """A thin purely scattering medium (sigma_s 0.05 /m) in a 2 x 2 x 1 m box on a black floor,
+    open to a uniform sky of luminance L (no shadow ray brings the sky's light into a medium, so
+    the sky's first scattering events belong to the volume map, unlike the luminaires' and the
+    sun's): the first events' scattered power is sigma_s L int_V int_(upper hemisphere)
+    exp(-sigma_s s(x, w)) dw dV, s the path inside the box before x (the reference by 1e6
+    independent random points and directions, 0.1 %). 300 000 photons, about 7000 first events:
+    4 % (3 standard errors)."""
+    L, sig = 1000.0, 0.05
+    lo, hi = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 1.0])
+    floor = quad(-1.1, 1.1, -1.1, 1.1, 0.0)
+    marker = np.array([[[1.1, 1.1, 1.0], [1.1, 1.1 - 1e-4, 1.0], [1.1 - 1e-4, 1.1, 1.0]]])  # lifts the bounds
+    env = Environment.tabulate(lambda d: np.full(len(d), L), [0, 0, 1], ground=0.0)
+    sc = replace(triangle_scene(np.concatenate([floor, marker]), np.zeros(3, int), diffuse=0.0), environment=env)
+    medium = Medium(sigma_a=0.0, sigma_s=sig, box=(lo, hi))
+    res = trace(PhotonScene(sc), 300_000, mode="volume", seed=11, medium=medium)
+    # the reference: x uniform in the box, w uniform on the upper hemisphere (pdf 1 / 2 pi)
+    rng = np.random.default_rng(5)
+    m = 1_000_000
+    x = lo + rng.random((m, 3)) * (hi - lo)
+    cz = rng.random(m)
+    ph = 2 * math.pi * rng.random(m)
+    sz = np.sqrt(1 - cz * cz)
+    w = np.c_[sz * np.cos(ph), sz * np.sin(ph), cz]  # toward the sky: s is the path along w to the box's wall
+    with np.errstate(divide="ignore"):
+        t = np.where(w > 0, (hi - x) / w, np.where(w < 0, (lo - x) / w, np.inf)).min(axis=1)
+    expect = sig * L * 2 * math.pi * np.prod(hi - lo) * np.exp(-sig * t).mean()
+    v = res.volume
+    first = v.bounces == 0
+    assert (v.source[first] == 1).all() and first.sum() > 5000
+    assert v.power[first, 1].sum() == pytest.approx(expect, rel=0.04)

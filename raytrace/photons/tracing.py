@@ -42,6 +42,11 @@ the renderer's shadow rays carry. A straight photon at a diffuse surface is a *d
 mirror a caustic); a scattering event in a medium of a straight photon is single scattering,
 the render's shadow rays' too, and is not stored in the volume map.
 
+The sky is not a shadow-ray source: rays of the render that leave the scene see it (the
+camera's, and the final gather's, through panes and by way of mirrors). So its photons make no
+caustic map (the gather rays find the sky by way of specular surfaces), and in a medium its
+straight scattering events *are* stored (no shadow ray brings the sky's single scattering).
+
 What a trace stores (`mode`)
 ----------------------------
 * ``"global"``: every stored hit, after any path (flags: ``straight`` / ``direct``, ``caustic``),
@@ -244,8 +249,12 @@ class PhotonScene:
         return out
 
     def source_flux(self, mode: str = "global") -> np.ndarray:
-        """(n_sources,) luminous flux of each source of ``mode``, lm (0 for an empty area group)."""
-        return np.array([0.0 if s is None else float(luminance(s.flux())) for s in self.mode_sources(mode)])
+        """(n_sources,) luminous flux of each source of ``mode``, lm (0 for an empty area group,
+        and for the sky in mode "caustic": the gather rays see the sky, see the module doc)."""
+        flux = np.array([0.0 if s is None else float(luminance(s.flux())) for s in self.mode_sources(mode)])
+        if mode == "caustic" and self.sky_index is not None:
+            flux[self.sky_index] = 0.0
+        return flux
 
 
 def allocate(flux: np.ndarray, n: int) -> np.ndarray:
@@ -485,7 +494,9 @@ def _medium_step(ps: PhotonScene, medium, o, d, tri, t, power, src, bounces, str
     if not i.size:
         return tri, power, _empty_hits(), None
     p = o[i] + ts[i, None] * d[i]
-    keep = ~straight[i]
+    keep = ~straight[i]  # straight: the render's single scattering -- except the sky's
+    if ps.sky_index is not None:
+        keep |= src[i] == ps.sky_index
     k = i[keep]
     vh = PhotonHits(p[keep], d[k].copy(), power[k].copy(), np.zeros((k.size, 3)), src[k], bounces[k].copy(),
                     np.zeros(k.size, bool), straight=np.zeros(k.size, bool))
