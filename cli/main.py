@@ -281,8 +281,9 @@ def cmd_batch(args) -> int:
     return 0
 
 
-def _scene_and_solution(target: Path, *, preset=None, log=None):
-    """(scene, solution) for a scene file (solved, from the caches when it can) or an OUT folder."""
+def _scene_and_solution(target: Path, *, preset=None, log=None, check=None):
+    """(scene, solution) for a scene file (solved, from the caches when it can) or an OUT folder;
+    ``check(scene)``, where given, runs on the scene before it is solved."""
     from radiosity.errors import InputError
     from radiosity.pipeline import scene_settings, solve_scene
     from radiosity.scene.load import load_scene
@@ -295,14 +296,18 @@ def _scene_and_solution(target: Path, *, preset=None, log=None):
             raise InputError(target / "summary.json", "scene", f"the scene file '{scene_path}' is gone")
         return load_scene(scene_path), sol
     scene = load_scene(target)
+    if check is not None:
+        check(scene)
     return scene, solve_scene(scene, scene_settings(scene, preset=preset), log=log)
 
 
 def cmd_render(args) -> int:
-    from radiosity.results.render import render_views
+    from radiosity.results.render import check_render_photons, render_views
 
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    scene, sol = _scene_and_solution(args.scene, preset=args.preset, log=log)
+    # photon maps that cannot fit in memory are refused before the solve
+    scene, sol = _scene_and_solution(args.scene, preset=args.preset, log=log,
+                                     check=lambda sc: check_render_photons(sc, args.indirect, args.preset))
     paths = render_views(scene, sol, args.out, view=args.view, samples=args.samples,
                          exposure=args.exposure, direct=args.direct, indirect=args.indirect,
                          preset=args.preset, progress=log is not None,

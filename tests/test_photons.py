@@ -436,3 +436,26 @@ def test_cli_render_indirect_gather(write_scene, tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "inside.exr").is_file() and (out / "inside.png").is_file()
     assert "photon maps: none needed" in r.stderr  # no specular material: no caustic map
+
+
+def test_photon_maps_beyond_memory_are_refused_before_the_solve(write_scene, tmp_path, capsys):
+    """50 million global photons in a furnace of reflectance 0.95 would store about 20 photons
+    each (survival 0.95: 1 / (1 - 0.95)), ~300 GB: `radiosity render --indirect photons` exits 2
+    with one line naming the file and the key, before anything is solved or written; the
+    estimate itself follows the module's law (bytes = n (emitted + stored x 1 / (1 - q)))."""
+    from cli.main import main
+    from radiosity.scene.photons import BYTES_PER_EMITTED, BYTES_PER_STORED, check_photon_memory
+
+    text = FURNACE.replace("reflectance = 0.5", "reflectance = 0.95").replace("global = 60000", "global = 50000000")
+    path = write_scene(text)
+    rc = main(["render", str(path), "-o", str(tmp_path / "out"), "--indirect", "photons", "-q"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "scene.toml" in err and "photons" in err and "GB for the photon maps" in err and "at most about" in err
+    assert not (tmp_path / "out").exists()
+    scene = load_scene(path)
+    need = check_photon_memory(scene, {"global": 1000}, memory=1 << 40)
+    assert need == pytest.approx(1000 * (BYTES_PER_EMITTED + BYTES_PER_STORED / (1 - 0.95)), rel=1e-6)
+    with pytest.raises(InputError, match="at most about"):
+        check_photon_memory(scene, {"global": 1000}, memory=int(need / 0.75) - 1)
+    check_photon_memory(scene, {"global": 1000}, memory=int(need / 0.75) + 16)  # fits

@@ -235,6 +235,26 @@ def volume_settings(scene):
     return VolumeSettings() if count is None else VolumeSettings(photons=int(count))
 
 
+def check_render_photons(scene, indirect: str = "solution", preset: str | None = None, *, seed: int = 0):
+    """The photon settings of a render (`raytrace.photons.PhotonSettings` or None for
+    ``--indirect solution``, `raytrace.volume.VolumeSettings` or None without a medium), after
+    refusing maps that cannot fit in memory (`radiosity.scene.photons.check_photon_memory`:
+    InputError, exit code 2). The CLI calls it before solving, `render_views` before tracing."""
+    from radiosity.scene.photons import check_photon_memory, photon_settings
+
+    psettings, vsettings = None, volume_settings(scene)
+    counts = {}
+    if indirect != "solution":
+        psettings = photon_settings(scene, preset, seed=seed)
+        counts["caustic"] = psettings.caustic_photons
+        if indirect == "photons" or psettings.shadow_photons:
+            counts["global"] = psettings.global_photons
+    if vsettings is not None and vsettings.multiple and scene.medium.scatters:
+        counts["volume"] = vsettings.photons
+    check_photon_memory(scene, counts, medium=scene.medium)
+    return psettings, vsettings
+
+
 def medium_line(record: dict) -> str:
     """One log line saying what the render modelled of the medium (`VolumeMarch.describe`)."""
     vp = record.get("volume_photons") or {}
@@ -322,20 +342,18 @@ def render_views(scene, solution, out_dir, *, view: str | None = None, samples: 
         from radiosity.results.map_display import display_solution
 
         solution = display_solution(solution)
+    psettings, vsettings = check_render_photons(scene, indirect, preset, seed=seed)  # before any work
+    maps = None
     arrays = scene_arrays(scene, solution, direct=direct, seed=seed)
-    psettings = maps = None
     if indirect != "solution":
-        from radiosity.scene.photons import photon_settings
         from raytrace.photons import build_maps
 
-        psettings = photon_settings(scene, preset, seed=seed)
         maps = build_maps(arrays, psettings, need_global=indirect == "photons")
         if log:
             st = maps.stats
             parts = [f"{name} {st[name]['stored']} photons stored of {st[name]['emitted']}"
                      for name in ("global", "caustic") if name in st]
             log(f"photon maps: {', '.join(parts) or 'none needed'} in {st['seconds']:.1f} s")
-    vsettings = volume_settings(scene)
     vmap = None
     if scene.medium is not None:  # the volume photon map: once per scene, shared by the views
         from raytrace.volume import build_volume_map
