@@ -8,7 +8,7 @@ triangle adds its weight times the environment's luminance toward its direction
 (`raytrace.integrator.render`'s ``environment``), so the sky shows through windows and in
 mirrors. The sun's disc is not in the table (its direct light is in the solution).
 
-Photons from the sky (`raytrace.photons.sky`) draw their directions with `sample`: a table
+Photons from the sky (`raytrace.photons.sources.SkyPhotons`) draw their directions with `sample`: a table
 cell (or the ground) in proportion to its share of ``int L dw``, then a direction uniform in
 solid angle within it (``dw = d(cos Z) d(phi)``, so uniform in the cell's (cos Z, phi)
 rectangle); `pdf` is that density (1/sr), the cell's mean luminance over `flux` per unit area.

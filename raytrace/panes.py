@@ -55,6 +55,52 @@ class PaneShadows:
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         self.normal = cross / np.maximum(np.linalg.norm(cross, axis=1), 1e-300)[:, None]
 
+    def through(self, origins, dirs, tmax=np.inf, time=None):
+        """Follow rays (origins (m, 3) m, unit dirs (m, 3)) through the clear panes they meet
+        within tmax (m,) m (inf allowed). Returns (triangle (m,) int64: the first thing met that
+        is not a clear pane -- or the pane past `MAX_PANES` --, -1 where nothing is met; t (m,)
+        m its distance from the origin, inf where nothing is met; backface (m,) bool; T (m, 3)
+        the product of the slab transmittances of the panes crossed before it). time : (m,) or
+        None (static)."""
+        o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+        d = np.ascontiguousarray(dirs, dtype=np.float64).reshape(-1, 3)
+        tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(o),))
+        tm = None if time is None else np.asarray(time, dtype=np.float64)
+        m = len(o)
+        tri_out = np.full(m, -1, dtype=np.int64)
+        t_out = np.full(m, np.inf)
+        back_out = np.zeros(m, dtype=bool)
+        T = np.ones((m, 3))
+        sc = self.scene
+        live = np.arange(m)
+        oo = o.copy()
+        base = np.zeros(m)  # distance from each ray's origin to ``oo``
+        for layer in range(MAX_PANES + 1):
+            if not live.size:
+                break
+            tri, t, back = self.tracer.intersect(oo, d[live], None if tm is None else tm[live])
+            near = (tri >= 0) & (base + t < tmax[live])
+            hit = np.flatnonzero(near)
+            if not hit.size:
+                break
+            tr = tri[hit]
+            through = self.pane[tr] & (layer < MAX_PANES)
+            stop = hit[~through]
+            tri_out[live[stop]] = tri[stop]
+            t_out[live[stop]] = base[stop] + t[stop]
+            back_out[live[stop]] = back[stop]
+            go = hit[through]
+            tr = tr[through]
+            mat = sc.material[tr]
+            cos = np.abs(np.einsum("ij,ij->i", d[live[go]], self.normal[tr]))
+            _, Ts = fresnel.slab(cos[:, None], sc.ior[mat][:, None], sc.transmittance[mat])
+            T[live[go]] *= Ts
+            step = t[go] + self.offset
+            oo = oo[go] + step[:, None] * d[live[go]]
+            base = base[go] + step
+            live = live[go]
+        return tri_out, t_out, back_out, T
+
     def transmittance(self, origins, dirs, tmax, time=None) -> np.ndarray:
         """(m, 3): what each segment [0, tmax] (origins (m, 3) m, unit dirs (m, 3), tmax (m,) m,
         inf allowed) lets through -- the product of the slab transmittances of the clear panes
@@ -62,37 +108,12 @@ class PaneShadows:
         o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
         d = np.ascontiguousarray(dirs, dtype=np.float64).reshape(-1, 3)
         tmax = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (len(o),)).copy()
-        m = len(o)
-        out = np.ones((m, 3))
-        if not m:
+        out = np.ones((len(o), 3))
+        if not len(o):
             return out
         if not self.any:
-            blocked = self.tracer.occluded(o, d, tmax, time)
-            out[blocked] = 0.0
+            out[self.tracer.occluded(o, d, tmax, time)] = 0.0
             return out
-        sc = self.scene
-        live = np.arange(m)
-        oo, tt = o.copy(), tmax.copy()
-        tm = None if time is None else np.asarray(time, dtype=np.float64)
-        for layer in range(MAX_PANES + 1):
-            if not live.size:
-                break
-            tri, t, _ = self.tracer.intersect(oo, d[live], None if tm is None else tm[live])
-            near = (tri >= 0) & (t < tt)
-            if not near.any():
-                break
-            hit = np.flatnonzero(near)
-            tr = tri[hit]
-            through = self.pane[tr] & (layer < MAX_PANES)
-            out[live[hit[~through]]] = 0.0  # blocked by something that is not a clear pane
-            go = hit[through]
-            tr = tr[through]
-            mat = sc.material[tr]
-            cos = np.abs(np.einsum("ij,ij->i", d[live[go]], self.normal[tr]))
-            _, T = fresnel.slab(cos[:, None], sc.ior[mat][:, None], sc.transmittance[mat])
-            out[live[go]] *= T
-            step = t[go] + self.offset
-            oo = oo[go] + step[:, None] * d[live[go]]
-            tt = tt[go] - step
-            live = live[go]
-        return out
+        tri, _, _, T = self.through(o, d, tmax, time)
+        T[tri >= 0] = 0.0  # blocked by something that is not a clear pane
+        return T

@@ -41,6 +41,13 @@ PORTAL_CELLS = 256
 PORTAL_PROBES = 2
 
 
+def bounding_sphere(lo, hi) -> tuple[np.ndarray, float]:
+    """(centre (3,) m, radius m) of the sphere round the box [lo, hi], a little larger (so
+    light from a source at infinity that meets the box starts outside it)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    return 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 1e-9) * 1.001
+
+
 @dataclass(frozen=True)
 class SunLight:
     """travel : (3,) unit, the direction the sunlight travels (from the sun into the scene);
@@ -118,12 +125,8 @@ class SunPortal:
                 return ~back | trans[t]
         self.cells = int(cells)
         pts = tri.reshape(-1, 3)
-        if len(pts):
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-        else:
-            lo, hi = -np.ones(3), np.ones(3)
-        self.centre = 0.5 * (lo + hi)
-        self.radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-9) * 1.001
+        self.centre, self.radius = bounding_sphere(*((pts.min(axis=0), pts.max(axis=0)) if len(pts)
+                                                     else (-np.ones(3), np.ones(3))))
         d = sun.travel
         self.e1, self.e2 = (v.reshape(3) for v in frame_from_normal(d[None, :]))
         self.origin = self.centre - self.radius * d  # the square's centre

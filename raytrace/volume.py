@@ -55,9 +55,7 @@ import numpy as np
 
 from .lights import Lights, scene_bounds
 from .medium import Medium, miss_distance
-from .optics import fresnel
 from .optics.colour import LUMINOUS
-from .panes import MAX_PANES
 from .sampling import sample_triangle
 from .scene_arrays import RenderScene
 from .tracer import RAY_OFFSET, Tracer
@@ -298,7 +296,8 @@ class VolumeMarch:
         # the phase-sampled direction, for the area emitters (MIS with the light sample above)
         if lights.tri.size:
             wp = med.phase_directions(d, rng.random((k, 2)))
-            tri, th, back, T_p = self._hit_through_panes(x, wp)
+            # past clear panes, as the light-sampled shadow rays: both MIS strategies sample the same paths
+            tri, th, back, T_p = self.shadows.through(x, wp)
             rays += k
             rows = np.where(tri >= 0, self.light_row[np.maximum(tri, 0)], -1)
             hit = np.flatnonzero((rows >= 0) & ~back)
@@ -313,33 +312,6 @@ class VolumeMarch:
                 Le = scene.emitted[lights.tri[rw]]
                 out[hit] += Le * mis[:, None] * T_p[hit] * med.transmittance(x[hit], wp[hit], th[hit])
         return out * base, rays
-
-    def _hit_through_panes(self, o, d):
-        """The phase-sampled rays' first hits past any clear panes (the light-sampled shadow
-        rays cross them too, so the two strategies of the MIS sample the same paths): (triangle
-        (k,) int64 or -1, distance (k,) m from o, backface (k,) bool, T (k, 3) the slab
-        transmittances of the panes crossed; more than `raytrace.panes.MAX_PANES`: a miss)."""
-        tri, t, back = self.tracer.intersect(o, d)
-        T = np.ones((len(o), 3))
-        sh, sc = self.shadows, self.scene
-        if not sh.any:
-            return tri, t, back, T
-        tri, dist, back = tri.copy(), t.astype(np.float64).copy(), back.copy()
-        live = np.flatnonzero((tri >= 0) & sh.pane[np.maximum(tri, 0)])
-        for _ in range(MAX_PANES):
-            if not live.size:
-                break
-            tr = tri[live]
-            mat = sc.material[tr]
-            cos = np.abs(np.einsum("ij,ij->i", d[live], sh.normal[tr]))
-            T[live] *= fresnel.slab(cos[:, None], sc.ior[mat][:, None], sc.transmittance[mat])[1]
-            start = dist[live] + self.offset
-            t2_tri, t2, b2 = self.tracer.intersect(o[live] + start[:, None] * d[live], np.ascontiguousarray(d[live]))
-            tri[live], back[live] = t2_tri, b2
-            dist[live] = np.where(t2_tri >= 0, start + t2, np.inf)
-            live = live[(t2_tri >= 0) & sh.pane[np.maximum(t2_tri, 0)]]
-        tri[live] = -1  # behind too many panes
-        return tri, dist, back, T
 
     def _single_sun(self, o, d, t0, t1, u, rng):
         """The sun's single scattering on segments [t0, t1] (one sample each, u (k,) the

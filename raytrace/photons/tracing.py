@@ -85,13 +85,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..intersect import Intersector
-from ..lights import Lights
+from ..lights import Lights, scene_bounds
 from ..medium import box_span, miss_distance
 from ..optics.bsdf import effective_reflectance, lambert_sample_array
 from ..optics.colour import luminance
 from ..panes import MAX_PANES, clear_panes
 from ..scatter import scatter_specular
 from ..scene_arrays import RenderScene
+from ..sun import bounding_sphere
 from ..tracer import RAY_OFFSET
 from .projection import ProjectionMap
 from .sources import SkyPhotons, sun_portals
@@ -196,7 +197,7 @@ class PhotonScene:
     intersector : an `Intersector` over ``scene.triangles`` to reuse (None: built here);
     offset : m, ray origins lifted off surfaces (None: `RAY_OFFSET` times the diagonal);
     bounds : (lo (3,), hi (3,)) m, where misses end in an unbounded medium (None: the
-    triangles' bounding box).
+    triangles' bounding box over their motion, `raytrace.lights.scene_bounds`).
     """
 
     def __init__(self, scene: RenderScene, *, threads=None, intersector: Intersector | None = None,
@@ -217,8 +218,7 @@ class PhotonScene:
         self.pane = clear_panes(scene)
         self.offset = RAY_OFFSET * scene.diagonal if offset is None else float(offset)
         if bounds is None:
-            pts = tri.reshape(-1, 3)
-            bounds = (pts.min(axis=0), pts.max(axis=0)) if len(pts) else (-np.ones(3), np.ones(3))
+            bounds = scene_bounds(scene)
         self.bounds = (np.asarray(bounds[0], dtype=np.float64), np.asarray(bounds[1], dtype=np.float64))
         self.lights = Lights(scene, "one")
         self.sources = ([self.lights.area_emitter] if self.lights.tri.size else [None]) + list(self.lights.points)
@@ -230,10 +230,8 @@ class PhotonScene:
             self.sun_index = len(self.sources)
             self.sources.append(sun_portals(scene.sun, self, caustic=False))
         if getattr(scene, "environment", None) is not None:
-            lo, hi = self.bounds
-            radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-9) * 1.001
             self.sky_index = len(self.sources)
-            self.sources.append(SkyPhotons(scene.environment, 0.5 * (lo + hi), radius))
+            self.sources.append(SkyPhotons(scene.environment, *bounding_sphere(*self.bounds)))
 
     def caustic_sun(self):
         """The sun's caustic portal (its projection map), built on first use; None without a sun."""
