@@ -115,6 +115,7 @@ def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
     direct : "solution" (the diffuse radiance is (B - E) / pi) or "rays" (it is the indirect part
         max(B - E - rho H_direct, 0) / pi; the renderer adds the direct part by shadow rays)
     """
+    from radiosity.daylight.sky_light import scene_environment
     from raytrace.optics.bsdf import diffuse_share
     from raytrace.scene_arrays import RenderScene
 
@@ -145,7 +146,7 @@ def scene_arrays(scene, solution, *, direct: str = "solution", seed: int = 0):
         thin=(~closed_surfaces(scene)[sid] if any(np.any(m.transmittance > 0) for m in mats)
               else np.zeros(len(sid), bool)),
         motion=motion_s[sid], point_lights=point_lights(scene),
-        sun=render_sun(scene), environment=_environment(scene),
+        sun=render_sun(scene), environment=scene_environment(scene),  # the sky through the windows
         diffuse_share=diffuse_share(np.array([m.reflectance for m in mats]), np.array([m.specular for m in mats]),
                                     np.array([m.roughness for m in mats]),
                                     np.array([m.transmittance for m in mats])))
@@ -162,8 +163,6 @@ def render_sun(scene):
     """The scene's ``[sun]`` as the render's `raytrace.sun.SunLight` (travel = -direction, the
     direct-normal illuminance on every channel), or None: no sun, or below the horizon
     (`radiosity.transport.beams.sun_source` decides, as for the beams)."""
-    if getattr(scene, "sun", None) is None:
-        return None
     from radiosity.transport.beams import sun_source
     from raytrace.sun import SunLight
 
@@ -171,15 +170,6 @@ def render_sun(scene):
     if src is None:
         return None
     return SunLight(travel=src.direction, illuminance=src.normal_illuminance * src.color)
-
-
-def _environment(scene):
-    """The `raytrace.environment.Environment` of a scene with a ``[sky]`` or ``[sun]``, else None."""
-    if getattr(scene, "sky", None) is None and getattr(scene, "sun", None) is None:
-        return None
-    from radiosity.daylight.sky_light import scene_environment
-
-    return scene_environment(scene)  # the sky through the windows (None: black)
 
 
 def closed_surfaces(scene) -> np.ndarray:
