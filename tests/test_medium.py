@@ -380,13 +380,13 @@ def test_scene_without_a_medium_renders_as_before(write_scene):
 
 
 def test_volume_photon_count_comes_from_the_photons_table(write_scene):
-    """`[photons] volume` (read by the photon-map module) sets the volume map's photon count."""
-    from dataclasses import replace
-    from types import SimpleNamespace
-
+    """`[photons] volume` (read by the photon-map module, stored as ``volume_photons``) sets the
+    volume map's photon count; without it the photon preset's count applies."""
     from radiosity.results.render import volume_settings
+    from radiosity.scene.settings import PHOTON_PRESETS
 
     scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n"))
-    assert volume_settings(scene) == VolumeSettings()
-    assert volume_settings(replace(scene, photons={"volume": 1234})).photons == 1234
-    assert volume_settings(replace(scene, photons=SimpleNamespace(volume=4321))).photons == 4321
+    assert volume_settings(scene).photons == PHOTON_PRESETS["balanced"]["volume_photons"]
+    assert volume_settings(scene, "draft").photons == PHOTON_PRESETS["draft"]["volume_photons"]
+    scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n\n[photons]\nvolume = 1234\n"))
+    assert volume_settings(scene).photons == 1234 and volume_settings(scene, "fine").photons == 1234

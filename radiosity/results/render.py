@@ -213,16 +213,16 @@ def direct_irradiance(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
     return H
 
 
-def volume_settings(scene):
+def volume_settings(scene, preset: str | None = None):
     """The `raytrace.volume.VolumeSettings` of a scene with a ``[medium]`` (None without one): the
-    volume photon count from ``[photons] volume`` where the scene gives it."""
+    volume photon count is ``[photons] volume`` where the scene gives it, else the photon
+    preset's (`radiosity.scene.photons.photon_settings`: ``preset``, else the solve preset)."""
     if scene.medium is None:
         return None
+    from radiosity.scene.photons import photon_settings
     from raytrace.volume import VolumeSettings
 
-    ph = scene.photons
-    count = ph.get("volume") if isinstance(ph, dict) else getattr(ph, "volume", None)
-    return VolumeSettings() if count is None else VolumeSettings(photons=int(count))
+    return VolumeSettings(photons=int(photon_settings(scene, preset).volume_photons))
 
 
 def check_render_photons(scene, indirect: str = "solution", preset: str | None = None, *, seed: int = 0):
@@ -232,7 +232,7 @@ def check_render_photons(scene, indirect: str = "solution", preset: str | None =
     InputError, exit code 2). The CLI calls it before solving, `render_views` before tracing."""
     from radiosity.scene.photons import check_photon_memory, photon_settings
 
-    psettings, vsettings = None, volume_settings(scene)
+    psettings, vsettings = None, volume_settings(scene, preset)
     counts = {}
     if indirect != "solution":
         psettings = photon_settings(scene, preset, seed=seed)
