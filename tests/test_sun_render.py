@@ -366,7 +366,7 @@ def test_render_views_builds_the_volume_map_once_for_all_views(sunny_room, tmp_p
 
     monkeypatch.setattr(volume, "trace_volume_photons", trace)
     monkeypatch.setattr(integrator, "render", spy)
-    monkeypatch.setattr(bridge, "volume_settings", lambda s: VolumeSettings(photons=2000))
+    monkeypatch.setattr(bridge, "volume_settings", lambda s, preset=None: VolumeSettings(photons=2000))
     bridge.render_views(scene, sol, tmp_path / "img")
     assert len(calls) == 1 and len(maps) == 2
     assert maps[0] is not None and maps[0] is maps[1]
