@@ -380,13 +380,15 @@ def test_scene_without_a_medium_renders_as_before(write_scene):
 
 
 def test_volume_photon_count_comes_from_the_photons_table(write_scene):
-    """`[photons] volume` (read by the photon-map module, stored as ``volume_photons``) sets the
-    volume map's photon count; without it the photon preset's count applies."""
+    """`[photons] volume`, `k` and `max_radius` (read by the photon-map module, ``volume`` stored
+    as ``volume_photons``) set the volume map's; without them the photon preset's apply."""
     from radiosity.results.render import volume_settings
     from radiosity.scene.settings import PHOTON_PRESETS
 
     scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n"))
     assert volume_settings(scene).photons == PHOTON_PRESETS["balanced"]["volume_photons"]
     assert volume_settings(scene, "draft").photons == PHOTON_PRESETS["draft"]["volume_photons"]
-    scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n\n[photons]\nvolume = 1234\n"))
+    assert volume_settings(scene, "draft").k == PHOTON_PRESETS["draft"]["k"]
+    scene = load_scene(write_scene(BASE + "[medium]\nsigma_s = 0.1\n\n[photons]\nvolume = 1234\nk = 7\nmax_radius = 0.25\n"))
     assert volume_settings(scene).photons == 1234 and volume_settings(scene, "fine").photons == 1234
+    assert volume_settings(scene).k == 7 and volume_settings(scene).max_radius == pytest.approx(0.25)

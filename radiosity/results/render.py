@@ -215,14 +215,17 @@ def direct_irradiance(solution, arrays, elem, *, seed: int = 0) -> np.ndarray:
 
 def volume_settings(scene, preset: str | None = None):
     """The `raytrace.volume.VolumeSettings` of a scene with a ``[medium]`` (None without one): the
-    volume photon count is ``[photons] volume`` where the scene gives it, else the photon
-    preset's (`radiosity.scene.photons.photon_settings`: ``preset``, else the solve preset)."""
+    volume photon count, k and max_radius are ``[photons] volume``, ``k`` and ``max_radius``
+    where the scene gives them, else the photon preset's (`radiosity.scene.photons
+    .photon_settings`: ``preset``, else the solve preset; no max_radius: the volume map's own
+    default)."""
     if scene.medium is None:
         return None
     from radiosity.scene.photons import photon_settings
     from raytrace.volume import VolumeSettings
 
-    return VolumeSettings(photons=int(photon_settings(scene, preset).volume_photons))
+    ps = photon_settings(scene, preset)
+    return VolumeSettings(photons=int(ps.volume_photons), k=int(ps.k), max_radius=ps.max_radius)
 
 
 def check_render_photons(scene, indirect: str = "solution", preset: str | None = None, *, seed: int = 0):
