@@ -1,28 +1,20 @@
-"""Scene to solution, and solution to report: the order of the stages. What `radiosity solve` and
-`radiosity analyze` run; each stage is a function of its own package, whose docstring gives its
+"""Scene to solution, and solution to report: the order of the stages (what `radiosity solve` and
+`radiosity analyze` run). Each stage is a function of its own package, whose docstring gives its
 inputs and outputs (arrays with shapes and units).
 
-`solve_scene`:
- 1. `radiosity.daylight.stage.scene_light`: the sky and sun as data (a sky that needs the sun
-    above the horizon at a night-time ``[site]`` time is refused here, before any work);
- 2. `radiosity.mesh.budget.check_budget`: a mesh or rows out of memory's reach refused;
- 3. `radiosity.transport.first_shot.plan_light`: the caustic beams, traced before meshing;
- 4. `radiosity.mesh.build.build_mesh` ("meshing"), the beams' polygons imprinted;
- 5. `radiosity.formfactors.stage.form_factors` ("form_factors"), from the cache or computed;
- 6. `radiosity.transport.first_shot.cast`: the first shot on the elements;
- 7. `radiosity.transport.system.solve` ("solve"): H, B;
- 8. `radiosity.transport.refinement.Refinement` ("adaptive"), where the settings refine;
- 9. `radiosity.transport.spectral.spectral_solve` ("spectral"), where a spectrum is given;
-10. `radiosity.transport.system.solve` on the daylight's own first shot ("daylight_solve"), where
-    the scene has daylight and other light: the daylight factors' reflected part;
-11. `radiosity.transport.system.energy_balance`; `radiosity.results.solve_record`: the
-    `Solution` and its summary.
+`solve_scene`: the daylight as data, a night sky refused before any work
+(`daylight.stage.scene_light`); the memory guard (`mesh.budget.check_budget`); the caustic beams
+(`transport.first_shot.plan_light`); "meshing" (`mesh.build.build_mesh`); "form_factors"
+(`formfactors.stage.form_factors`, cached); the first shot (`transport.first_shot.cast`);
+"solve" (`transport.system.solve`); "adaptive" (`transport.refinement.Refinement`); "spectral"
+(`transport.spectral.spectral_solve`); "daylight_solve" (`transport.system.solve` on the
+daylight's own first shot, for the daylight factors, where the scene has other light too); the
+energy balance (`transport.system.energy_balance`); the Solution and its summary
+(`results.solve_record`).
 
-`analyze_scene`: the solve (or OUT's solution of the same scene and settings), the scene's
-envelope once (`radiosity.mesh.envelope.scene_envelope`), the grids of every kind and the
-standards' keys (`radiosity.results.standards.StandardsRun`, one `radiosity.transport.points
-.PointLight` for the grids, the eyes of the views and the task areas), the views' glare, the
-solution's files, the grids' CSVs and report.json.
+`analyze_scene`: the solve (or OUT's solution of the same scene and settings), the envelope once
+(`mesh.envelope.scene_envelope`), one light at points for the grids, the views' glare and the
+standards (`results.standards.StandardsRun`), the files.
 """
 
 from __future__ import annotations

@@ -861,6 +861,27 @@ def test_daylight_factor_is_the_daylight_alone_with_luminaires_in_the_room(tmp_p
     assert "daylight_solve" in json.loads((tmp_path / "lit" / "out" / "summary.json").read_text())["stages"]["ran"]
 
 
+def test_analyze_builds_the_envelope_once(tmp_path, monkeypatch):
+    """One analyze of a roof-lit room with a bulb, a work plane, a vertical grid and a view
+    builds the scene's envelope once (radiosity.mesh.envelope.scene_envelope): the solve's
+    daylight openings, the grids of both kinds, the eye's point and the portals share it (it was
+    built four times: the solve, evaluate_grids, the standards' point light and the eyes')."""
+    import radiosity.mesh.envelope as envelope
+    from radiosity.pipeline import analyze_scene
+
+    extra = ('[[luminaires]]\nname = "bulb"\nposition = [2.0, 2.0, 2.5]\nintensity = 1000\n'
+             '[[views]]\nname = "desk"\neye = [2.0, 1.0, 1.2]\nlook_at = [2.0, 3.0, 1.2]\n'
+             '[[grids]]\nname = "wall"\nkind = "vertical"\norigin = [0.5, 3.5, 0.5]\nu = [3, 0, 0]\n'
+             'v = [0, 0, 2]\nspacing = 1.0\nfacing = [0, -1, 0]')
+    scene = _room(tmp_path, "roof", '[sky]\nmodel = "overcast"', rho=0.5, extra=extra)
+    built = []
+    inner = envelope.scene_envelope
+    monkeypatch.setattr(envelope, "scene_envelope", lambda s: built.append(1) or inner(s))
+    report = analyze_scene(scene, tmp_path / "out", use_cache=False, stills=False)
+    assert len(built) == 1
+    assert report["grids"]["wall"]["points"] > 0 and report["views"]["desk"]["E_v"] > 0
+
+
 def test_render_sees_the_sky_through_the_opening(tmp_path):
     """A camera on the floor looking up through the roof opening sees the uniform sky's
     luminance E_h / pi; looking at the black ceiling, nothing."""
