@@ -7,6 +7,12 @@ sample_rooms/weather/greensboro_nc_723170_tmy3.epw.gz (Greensboro NC, TMY3). Bot
 Tregenza's 145 patches and the ground (gendaymtx -m 1; reinhart.cal bins, the ground first), the same occupied
 hours (8:00-18:00), and lux = 179 x Radiance's W/m2.
 
+Ours twice in the same run: the sensor points' sky by stratified hemisphere rays ("before",
+``portals=False``) and by the grids' sampler of the openings' solid angles ("after",
+`radiosity.transport.sky.sky_irradiance` with the patches as a `PatchSky`); and each sampler's
+noise per point: the spread of a point's sky-only annual mean over four seeds (standard
+deviation over the mean; the 95th percentile and the largest over the points).
+
 Printed: time of each side (ours: mesh, form factors, coefficients, sky matrix, sun rays and
 metrics; Radiance's: rcontrib, gendaymtx, dctimestep), and the error of our hourly sky-only
 illuminance (gendaymtx -s, our sun switched off) and of the metrics against Radiance's, which
@@ -120,14 +126,32 @@ def main(argv=None):
         hours = np.nonzero(weather.occupied(*ann.OCCUPIED))[0]
         rows = []
         for er, pr in ((64, 1024), (256, 4096)) if not a.quick else ((64, 1024),):
-            t0 = time.perf_counter()
-            dc, grids, summary = ann.annual(scene, weather, element_rays=er, point_rays=pr, use_cache=False)
-            ours_s = time.perf_counter() - t0
-            sky, sun_local, sun_lux, sun_patches = ann.hourly_sky(weather, dc.patches, hours)
-            E_sky = dc.illuminance(0, sky)
-            E_all = E_sky + dc.illuminance(0, 0 * sky, sun_patches) + ann.sun_direct(
-                dc.points[0], dc.normals[0], dc.rays, dc.frame, sun_local, sun_lux)
-            rows.append((f"ours {er}/{pr} rays", ours_s, E_sky, E_all, grids[0]))
+            for portals in (False, True):
+                t0 = time.perf_counter()
+                dc, grids, summary = ann.annual(scene, weather, element_rays=er, point_rays=pr, use_cache=False,
+                                                portals=portals)
+                ours_s = time.perf_counter() - t0
+                sky, sun_local, sun_lux, sun_patches = ann.hourly_sky(weather, dc.patches, hours)
+                E_sky = dc.illuminance(0, sky)
+                E_all = E_sky + dc.illuminance(0, 0 * sky, sun_patches) + ann.sun_direct(
+                    dc.points[0], dc.normals[0], dc.rays, dc.frame, sun_local, sun_lux)
+                label = "openings (after)" if portals else "hemisphere (before)"
+                rows.append((f"ours {er}/{pr} rays, {label}", ours_s, E_sky, E_all, grids[0]))
+        noise = []
+        for portals in (False, True):  # a point's sky-only annual mean over four seeds
+            means = []
+            for seed in range(4):
+                d, _, _ = ann.annual(scene, weather, element_rays=64, point_rays=1024, use_cache=True,
+                                     portals=portals, seed=seed)
+                sky, _, _, _ = ann.hourly_sky(weather, d.patches, hours)
+                means.append((sky @ d.direct[0].T).mean(0))
+            means = np.array(means)
+            spread = means.std(0, ddof=1) / means.mean(0)
+            noise.append(["openings (after)" if portals else "hemisphere (before)",
+                          f"{100 * np.median(spread):.2f} %", f"{100 * np.percentile(spread, 95):.2f} %",
+                          f"{100 * spread.max():.2f} %"])
+        table(["points' sampler, 1024 rays", "median", "95th percentile", "max"], noise,
+              title="Noise per point: the sky component's annual mean, spread over 4 seeds (std / mean)")
         pts, nrm = dc.points[0], dc.normals[0]
         epw = tmp / "w.epw"
         epw.write_bytes(gzip.decompress(WEATHER.read_bytes()))

@@ -140,9 +140,11 @@ def metrics(E, sun, *, threshold=DA_THRESHOLD) -> dict:
 
 
 def annual(scene, weather, *, mf=1, settings=None, threshold=DA_THRESHOLD, element_rays=256,
-           point_rays=1024, log=None, use_cache=True, from_irradiance: bool = False):
+           point_rays=1024, log=None, use_cache=True, from_irradiance: bool = False, portals: bool = True,
+           seed: int = 0):
     """Hourly illuminance and metrics of every grid. Returns (coefficients, per grid dicts of
-    `metrics` plus points, the summary dict). from_irradiance: see `hourly_sky`."""
+    `metrics` plus points, the summary dict). from_irradiance: see `hourly_sky`; portals, seed:
+    see `radiosity.daylight.coefficients.daylight_coefficients`."""
     from radiosity.daylight.coefficients import daylight_coefficients
     from radiosity.daylight.patches import reinhart
 
@@ -151,7 +153,8 @@ def annual(scene, weather, *, mf=1, settings=None, threshold=DA_THRESHOLD, eleme
     t0 = time.perf_counter()
     patches = reinhart(mf)
     dc = daylight_coefficients(scene, patches, settings, element_rays=element_rays,
-                               point_rays=point_rays, log=log, use_cache=use_cache)
+                               point_rays=point_rays, log=log, use_cache=use_cache, portals=portals,
+                               seed=seed)
     t["coefficients"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     hours = np.nonzero(weather.occupied(*OCCUPIED))[0]

@@ -19,9 +19,12 @@ The steps, for a sky split into n patches (`radiosity.daylight.patches`) plus th
    `radiosity.transport.system.DENSE_LIMIT` patches it is factored once per colour (LU);
    beyond, Gauss-Seidel runs on three columns at a time. Element irradiance H = F B + D,
    reflected radiosity rho H, per channel.
-3. At each sensor point (`radiosity.transport.sensors.grid_points`): the direct part by the same
-   sky rays as the elements' (the sky component and the externally reflected one, from the
-   ground), and the interreflected part through a gather operator G (k, ne), built once: the
+3. At each sensor point (`radiosity.transport.sensors.grid_points`): the direct part (the sky
+   component and the externally reflected one, from the ground) by the grids' own sampler of
+   the sky through the openings (`radiosity.transport.sky.sky_irradiance` with the patches
+   handed in as a `radiosity.transport.sky.PatchSky`: each opening sampled over its solid angle
+   by Arvo's spherical triangles, the other directions by stratified cosine-weighted rays
+   where the point is not inside a closed shell), and the interreflected part through a gather operator G (k, ne), built once: the
    stratified cosine-weighted gather of `radiosity.transport.points.gather_indirect` as a
    matrix (its hits, through mirrors and panes by ray trees, are the same for every patch), so
    the indirect coefficients are G rho H.
@@ -249,15 +252,29 @@ def solve_columns(mesh, ff, rho_m, spec, D, settings, *, tolerance=1e-6):
     return B.reshape(len(D), 3, m).transpose(1, 0, 2), H.reshape(len(D), 3, m).transpose(1, 0, 2)
 
 
+def point_coefficients(points, normals, rays, openings, patches, frame, n_rays: int, *, seed: int = 0) -> np.ndarray:
+    """(k, n + 1) the sky's first shot at sensor points (k, 3) with unit normals (k, 3), lux per
+    cd/m2 of each patch (and the ground): `radiosity.transport.sky.sky_irradiance` over the
+    openings (``openings``: `radiosity.transport.sky.Openings` with the scene's portals) with
+    ``n_rays`` a point over the openings and as many outside them, through gaps and panes."""
+    from radiosity.transport.sky import PatchSky, sky_irradiance
+
+    table = PatchSky(columns=lambda d: sky_columns(d, frame, patches), n=patches.n + 1)
+    free, panes = sky_irradiance(points, normals, table, openings, n_rays, portal_rays=n_rays, seed=seed)
+    return free + panes
+
+
 def daylight_coefficients(scene, patches, settings=None, *, frame=None, element_rays=256,
                           point_rays=1024, gather_rays=None, seed=0, use_cache=True, log=None,
-                          backend=None) -> DaylightCoefficients:
+                          backend=None, portals: bool = True) -> DaylightCoefficients:
     """Daylight coefficients of every ``[[grids]]`` entry of ``scene`` (see the module doc).
 
     patches : radiosity.daylight.patches.SkyPatches; frame : (3, 3) local-to-scene rotation
     (default: `local_to_scene(scene.up, north)` with `[site] north` where the scene has one);
     element_rays, point_rays : sky rays per element and per sensor point; gather_rays : the
-    points' gather rays (default: settings.rays).
+    points' gather rays (default: settings.rays); portals : the points' sky through the
+    openings by their solid angles (`point_coefficients`; False: by stratified hemisphere rays
+    alone, the method before, for comparison).
     """
     from radiosity.formfactors.stage import form_factors, resolve_backend
     from radiosity.mesh.build import build_mesh
@@ -312,10 +329,20 @@ def daylight_coefficients(scene, patches, settings=None, *, frame=None, element_
     depth, threshold = int(settings.specular_depth), float(settings.specular_threshold)
     names, pts_l, nrm_l, dir_l, ind_l, shapes = [], [], [], [], [], []
     envelope = scene_envelope(scene)
-    for grid in scene.grids:
+    openings = None
+    if portals:
+        from radiosity.transport.portals import scene_portals
+        from radiosity.transport.sky import Openings
+
+        openings = Openings(rays.engine, rays.tri_elem, rays.normals, rays.spec, rays.offset,
+                            scene_portals(scene, rays.engine, envelope))
+    for g, grid in enumerate(scene.grids):
         pts, normal, shape, index, axes = grid_points(grid, rays, scene.up, scene.path, envelope=envelope)
         normals = np.tile(normal, (len(pts), 1))
-        direct = sky_coefficients(point_sampler(pts), normals, rays, patches, frame, point_rays, rng)
+        if portals:
+            direct = point_coefficients(pts, normals, rays, openings, patches, frame, point_rays, seed=seed + 2 + g)
+        else:
+            direct = sky_coefficients(point_sampler(pts), normals, rays, patches, frame, point_rays, rng)
         G = gather_operator(pts, normals, rays, gather_rays or settings.rays, seed=seed + 1,
                             specular_depth=depth, specular_threshold=threshold)
         indirect = sum(LUMINOUS[c] * np.asarray(G @ refl[c]) for c in range(3))
@@ -329,6 +356,7 @@ def daylight_coefficients(scene, patches, settings=None, *, frame=None, element_
     element = np.tensordot(LUMINOUS, H, axes=1)
     stats = {"patches": mesh.n_patches, "elements": ne, "sky_patches": patches.n, "mf": patches.mf,
              "element_rays": element_rays, "point_rays": point_rays,
+             "point_sampler": "openings by solid angle" if portals else "hemisphere rays",
              "gather_rays": int(gather_rays or settings.rays),
              "form_factors": {"backend": ff.backend, "cached": cached},
              "solver": "LU" if dense else "gauss-seidel",

@@ -1,11 +1,14 @@
 """The sky's and the sun's light into the scene: their first shot on elements and at points.
 
-The sky comes in as data from its caller (`radiosity.daylight.sky_light.scene_daylight` makes it
-from the scene's ``[sky]``, ``[sun]`` and ``[site]``; transport never imports the sky models):
-a `Daylight` holds the sky (any object whose ``environment(dirs)`` gives the luminance, cd/m2,
-of unit directions (m, 3): the sky above the horizon, the lit ground below), the sun (``direction``
-(3,) toward it, ``direct_normal_illuminance`` lux, or None), the scene's up and the unobstructed
-horizontal illuminance.
+The sky comes in as data from its caller (transport never imports the sky models): a luminance
+function, or a table of sky patches.
+- `radiosity.daylight.sky_light.scene_daylight` makes a `Daylight` from the scene's ``[sky]``,
+  ``[sun]`` and ``[site]``: the sky (any object whose ``environment(dirs)`` gives the
+  luminance, cd/m2, of unit directions (m, 3): the sky above the horizon, the lit ground below),
+  the sun (``direction`` (3,) toward it, ``direct_normal_illuminance`` lux, or None), the
+  scene's up and the unobstructed horizontal illuminance.
+- The annual path's daylight coefficients hand in a `PatchSky` (the column of each direction:
+  a sky patch or the ground): the same estimators then give lux per cd/m2 of each patch.
 
 Light enters through openings: gaps between the room's polygons (rays leave the scene there)
 and panes (``transmittance`` with ``ior``: a ray passes with the Fresnel slab transmittance of
@@ -132,10 +135,35 @@ def mesh_openings(mesh, spec, scene=None, envelope=None) -> Openings:
                     scene_portals(scene, engine, envelope) if scene is not None else None)
 
 
+@dataclass(frozen=True)
+class PatchSky:
+    """A table of sky patches handed in as data, in place of a luminance function: ``columns``
+    maps unit directions (m, 3), scene frame, to their column (m,) int64 (a sky patch, or the
+    ground's), ``n`` the columns. The estimators then tally each sample's weight in its column
+    instead of weighing it by a luminance: per point (n,) lux per cd/m2 of each column, the
+    daylight coefficients' first shot (`radiosity.daylight.coefficients`)."""
+
+    columns: object
+    n: int
+
+    def tally(self, point, weight, dirs, free, through, b) -> tuple[np.ndarray, np.ndarray]:
+        """(open (b, n), panes (b, n)): the samples' weights (s,) times what each ray lets
+        through (free, through (s,)), summed per point (s,) < b and column."""
+        idx = point * self.n + self.columns(dirs)
+        return (np.bincount(idx, weight * free, minlength=b * self.n).reshape(b, self.n),
+                np.bincount(idx, weight * through, minlength=b * self.n).reshape(b, self.n))
+
+
+def _zeros(sky, m: int) -> np.ndarray:
+    """The estimators' accumulator of m points: (m,) lux, or (m, n) for a `PatchSky`."""
+    return np.zeros((m, sky.n)) if isinstance(sky, PatchSky) else np.zeros(m)
+
+
 def sky_irradiance(points, normals, sky, openings: Openings, n_rays: int, *, portal_rays: int = 0,
                    pilot_rays: int = 0, roulette: float = 1.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The sky's (and the ground's) irradiance at points (m, 3) m with unit normals (m, 3):
-    returns (through open gaps (m,) lux, through panes (m,) lux).
+    returns (through open gaps (m,) lux, through panes (m,) lux); for a `PatchSky`, per column
+    (m, n) lux per cd/m2 of each patch (the daylight coefficients' first shot).
 
     portal_rays : rays a point over the openings' solid angle (rounded down to a square), where
         ``openings`` has portals; 0: none, and the hemisphere's rays cover every direction
@@ -146,7 +174,7 @@ def sky_irradiance(points, normals, sky, openings: Openings, n_rays: int, *, por
         roulette), so the estimate stays unbiased
     """
     m = len(points)
-    open_, panes = np.zeros(m), np.zeros(m)
+    open_, panes = _zeros(sky, m), _zeros(sky, m)
     if m == 0:
         return open_, panes
     points = np.asarray(points, dtype=np.float64)
@@ -192,7 +220,7 @@ def _complement(origins, normals, sky, openings, portals, n_rays, pilot_rays, ro
     o, p = (1.0 - f) * o, (1.0 - f) * p
     if len(again):
         o2, p2, _ = _hemisphere_part(origins[again], normals[again], sky, openings, portals, n_rays, rng)
-        scale = np.where(lucky[again], f / roulette, f)
+        scale = np.where(lucky[again], f / roulette, f).reshape((-1,) + (1,) * (o2.ndim - 1))
         o[again] += scale * o2
         p[again] += scale * p2
     return o, p
@@ -206,7 +234,7 @@ def _portal_part(origins, normals, sky, openings, portals, n_rays, rng):
     side = max(1, math.isqrt(int(n_rays)))
     n = side * side
     cells = np.arange(n)
-    open_, panes = np.zeros(m), np.zeros(m)
+    open_, panes = _zeros(sky, m), _zeros(sky, m)
     per = max(1, RAY_BLOCK // n)
     for s in range(0, m, per):
         o, nn = origins[s:s + per], normals[s:s + per]
@@ -220,11 +248,14 @@ def _portal_part(origins, normals, sky, openings, portals, n_rays, rng):
             continue
         d = dirs.reshape(-1, 3)[live]
         free, through = openings.passing(np.repeat(o, n, axis=0)[live], d)
+        point = live // n
+        if isinstance(sky, PatchSky):
+            open_[s:s + per], panes[s:s + per] = sky.tally(point, weight.ravel()[live], d, free, through, b)
+            continue
         L = np.zeros(len(live))
         lit = (free + through) > 0
         L[lit] = sky.environment(d[lit])
         w = weight.ravel()[live] * L
-        point = live // n
         open_[s:s + per] = np.bincount(point, w * free, minlength=b)
         panes[s:s + per] = np.bincount(point, w * through, minlength=b)
     return open_, panes
@@ -236,7 +267,7 @@ def _hemisphere_part(origins, normals, sky, openings, portals, n_rays, rng):
     from raytrace.sampling import cosine_hemisphere, frame_from_normal
 
     m = len(origins)
-    open_, panes = np.zeros(m), np.zeros(m)
+    open_, panes = _zeros(sky, m), _zeros(sky, m)
     saw = np.zeros(m, dtype=bool)
     side = max(1, math.isqrt(int(n_rays)))
     n = side * side
@@ -263,13 +294,17 @@ def _hemisphere_part(origins, normals, sky, openings, portals, n_rays, rng):
         d = dirs.reshape(-1, 3)[live]
         free, through = openings.passing(np.repeat(o, n, axis=0)[live], d)
         seen = free + through
-        L = np.zeros(len(live))
         lit = seen > 0
-        L[lit] = sky.environment(d[lit])
         point = live // n
+        saw[s:s + per] = np.bincount(point, lit, minlength=b) > 0
+        if isinstance(sky, PatchSky):
+            o_, p_ = sky.tally(point, np.ones(len(live)), d, free, through, b)
+            open_[s:s + per], panes[s:s + per] = np.pi / n * o_, np.pi / n * p_
+            continue
+        L = np.zeros(len(live))
+        L[lit] = sky.environment(d[lit])
         open_[s:s + per] = np.pi / n * np.bincount(point, L * free, minlength=b)
         panes[s:s + per] = np.pi / n * np.bincount(point, L * through, minlength=b)
-        saw[s:s + per] = np.bincount(point, lit, minlength=b) > 0
     return open_, panes, saw
 
 
