@@ -7,7 +7,7 @@ the form-factor cache), then with ``[solve] spectral_bands`` = 3, 9, 16 (the def
 on the same, cached form factors (`radiosity.pipeline.solve_scene`; the spectral stage is the
 bands' solve, the RGB solve's own system on all channels at once), each band count both ways:
 "3 at a time" (the first version: the RGB kernel on each channel triple, one pass over the patch
-matrix and one gather per triple; `radiosity.transport.spectral.CHANNELS_PER_SOLVE = 3`) and
+matrix and one gather per triple; `radiosity.transport.system.CHANNELS_PER_SOLVE = 3`) and
 "all at once" (the k-channel Gauss-Seidel kernel, one pass and one gather for all channels).
 
 Reported per band count: the spectral stage's seconds (the fastest of ``--repeat`` runs), the
@@ -59,7 +59,7 @@ def main():
     regions = {"floor": rgb.surface_id == labels.index("floor"),
                "desk": np.isin(rgb.material_id, [m.name for m in base.materials].index("desk"))}
 
-    from radiosity.transport import spectral as sp
+    from radiosity.transport import system as sp
 
     def run(bands, per_call=None):
         scene = replace(base, luminaires=lums,

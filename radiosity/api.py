@@ -29,7 +29,7 @@ import time
 import warnings
 from pathlib import Path
 
-from radiosity.errors import InputError
+from radiosity.scene.errors import InputError
 from radiosity.results.analysis import Report
 from radiosity.results.solution import Solution
 

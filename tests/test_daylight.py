@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from radiosity.daylight.sky import sky_model
-from radiosity.errors import InputError
+from radiosity.scene.errors import InputError
 from radiosity.pipeline import scene_settings, solve_scene
 from radiosity.results.grids import evaluate_grids
 from radiosity.scene.load import load_scene
@@ -353,7 +353,7 @@ def test_cie_general_skies_against_a_numerical_integral(tmp_path, opening):
 
 
 # ------------------------------------------------------------------------------------------
-# the sky component by the openings' solid angles (radiosity.daylight.portals): the worst
+# the sky component by the openings' solid angles (radiosity.transport.portals): the worst
 # points of a 49-point grid, glazed and unglazed, under three skies
 
 #: ISO 15469:2004 Table 1, type 12 (CIE standard clear sky, low luminance turbidity), written
@@ -447,8 +447,8 @@ def test_overlapping_openings_count_each_direction_once(tmp_path):
     extra = "\n".join(["[materials.glass]", "transmittance = 0.9", "ior = 1.5", "[[surfaces]]",
                        'name = "canopy"', 'material = "glass"', f"polygon = {canopy}"])
     scene = _room(tmp_path, "roof", '[sky]\nmodel = "overcast"', extra=extra, grid=GRID_49)
-    from radiosity.daylight.envelope import scene_envelope
-    from radiosity.daylight.portals import GAP, PANE, scene_portals
+    from radiosity.mesh.envelope import scene_envelope
+    from radiosity.transport.portals import GAP, PANE, scene_portals
     from raytrace.intersect import Intersector
 
     sol = _solve(scene)
@@ -506,8 +506,8 @@ def test_a_room_closed_up_by_its_openings_is_a_shell(tmp_path):
     wall turned round (its normal out of the room) the surface is no longer consistently
     oriented, there is no shell, the hemisphere's rays run everywhere, and the sky component
     is the same closed form (within their tolerance)."""
-    from radiosity.daylight.envelope import scene_envelope
-    from radiosity.daylight.portals import scene_portals
+    from radiosity.mesh.envelope import scene_envelope
+    from radiosity.transport.portals import scene_portals
     from raytrace.intersect import Intersector
 
     def portals_of(scene):
@@ -540,9 +540,9 @@ def test_any_portals_partition_the_sphere(tmp_path, portals):
     over, or none, the estimate (4096 rays over the portals, 16384 over the rest of the
     hemisphere) is the closed form within the hemisphere's tolerance at every point and within
     1 % on the mean: no direction is lost or counted twice."""
-    from radiosity.daylight.portals import Portals
-    from radiosity.daylight.sky_light import Openings, sky_irradiance
-    from radiosity.results.grids import SceneRays
+    from radiosity.transport.portals import Portals
+    from radiosity.transport.sky import Openings, sky_irradiance
+    from radiosity.transport.points import SceneRays
 
     scene = _room(tmp_path, "roof", '[sky]\nmodel = "uniform"\nhorizontal_illuminance = 10000')
     sol = _solve(scene)
@@ -566,12 +566,12 @@ def test_any_portals_partition_the_sphere(tmp_path, portals):
 
 
 def test_spherical_triangle_sampling_is_uniform_in_solid_angle():
-    """Arvo's map (radiosity.daylight.portals.sample_spherical_triangle) against Van Oosterom's
+    """Arvo's map (raytrace.spherical.sample_spherical_triangle) against Van Oosterom's
     solid angles (computed here by `axial_moments`): every sample lies in the triangle, and the
     share falling on either side of a plane through a corner is the share of the solid angle
     there (within 4 binomial standard deviations of 200k samples), also for a triangle of 1e-8
     sr and one of nearly a hemisphere."""
-    from radiosity.daylight.portals import sample_spherical_triangle
+    from raytrace.spherical import sample_spherical_triangle
 
     rng = np.random.default_rng(3)
     x = np.array([0.3, -0.2, 0.0])
@@ -819,6 +819,67 @@ def test_sky_lights_a_grey_room_indirectly(tmp_path):
     assert np.all(df > sc * 1.05)
     assert g.indirect.min() > 0
     assert abs(sol.summary["energy"]["relative_residual"]) < 0.02
+
+
+def test_daylight_factor_is_the_daylight_alone_with_luminaires_in_the_room(tmp_path):
+    """A grey room (rho 0.5) with a roof opening under the overcast sky, lit also by a 5000 cd
+    isotropic bulb: its daylight factors are those of the same room without the bulb (the
+    daylight's own right-hand side of the same patch system, gathered by the same rays: the
+    same seeds, so within 1e-9 where the gather's noise would be about 1 %), though the bulb
+    more than doubles the illuminance; the reflected share is in (DF above the sky component's
+    closed form everywhere). Through `radiosity analyze`: the CSV's column and report.json."""
+    import json
+
+    from radiosity.pipeline import analyze_scene
+
+    bulb = '[[luminaires]]\nname = "bulb"\nposition = [2.0, 2.0, 2.5]\nintensity = 5000'
+    sky = '[sky]\nmodel = "cie"\ntype = 1\nhorizontal_illuminance = 10000'
+    (tmp_path / "dark").mkdir()
+    (tmp_path / "lit").mkdir()
+    dark = _room(tmp_path / "dark", "roof", sky, rho=0.5)
+    lit = _room(tmp_path / "lit", "roof", sky, rho=0.5, extra=bulb)
+    rows = {}
+    for name, scene in (("dark", dark), ("lit", lit)):
+        report = analyze_scene(scene, tmp_path / name / "out", use_cache=False, stills=False)
+        text = (tmp_path / name / "out" / "grids" / "work.csv").read_text().splitlines()
+        assert text[0] == "x,y,z,illuminance,direct,indirect,caustic,daylight_factor"
+        rows[name] = (np.array([[float(v) for v in r.split(",")] for r in text[1:]]), report)
+    (d, rd), (l, rl) = rows["dark"], rows["lit"]
+    assert len(d) == len(l) == 16
+    np.testing.assert_allclose(l[:, 7], d[:, 7], rtol=1e-9)
+    assert rl["grids"]["work"]["DF_avg"] == pytest.approx(rd["grids"]["work"]["DF_avg"], rel=1e-9)
+    # the bulb's light is there, and the daylight factor leaves it out
+    assert np.all(l[:, 3] > 2 * d[:, 3])
+    assert np.all(100 * l[:, 3] / 10000 > 2 * l[:, 7])
+    # the reflected daylight is in: DF above the black room's sky component (closed form)
+    moments = np.array([axial_moments(ROOF_OPENING, p, UP) for p in d[:, :3]])
+    sc = 100 * (moments[:, 1] + 2 * moments[:, 2]) / (7 * math.pi / 3)
+    assert np.all(l[:, 7] > 1.05 * sc)
+    # a second analyze reuses the solution (its daylight solve is kept in solution.npz)
+    again = analyze_scene(lit, tmp_path / "lit" / "out", stills=False)
+    assert again["solution_reused"] and again["grids"]["work"]["DF_avg"] == rl["grids"]["work"]["DF_avg"]
+    assert "daylight_solve" in json.loads((tmp_path / "lit" / "out" / "summary.json").read_text())["stages"]["ran"]
+
+
+def test_analyze_builds_the_envelope_once(tmp_path, monkeypatch):
+    """One analyze of a roof-lit room with a bulb, a work plane, a vertical grid and a view
+    builds the scene's envelope once (radiosity.mesh.envelope.scene_envelope): the solve's
+    daylight openings, the grids of both kinds, the eye's point and the portals share it (it was
+    built four times: the solve, evaluate_grids, the standards' point light and the eyes')."""
+    import radiosity.mesh.envelope as envelope
+    from radiosity.pipeline import analyze_scene
+
+    extra = ('[[luminaires]]\nname = "bulb"\nposition = [2.0, 2.0, 2.5]\nintensity = 1000\n'
+             '[[views]]\nname = "desk"\neye = [2.0, 1.0, 1.2]\nlook_at = [2.0, 3.0, 1.2]\n'
+             '[[grids]]\nname = "wall"\nkind = "vertical"\norigin = [0.5, 3.5, 0.5]\nu = [3, 0, 0]\n'
+             'v = [0, 0, 2]\nspacing = 1.0\nfacing = [0, -1, 0]')
+    scene = _room(tmp_path, "roof", '[sky]\nmodel = "overcast"', rho=0.5, extra=extra)
+    built = []
+    inner = envelope.scene_envelope
+    monkeypatch.setattr(envelope, "scene_envelope", lambda s: built.append(1) or inner(s))
+    report = analyze_scene(scene, tmp_path / "out", use_cache=False, stills=False)
+    assert len(built) == 1
+    assert report["grids"]["wall"]["points"] > 0 and report["views"]["desk"]["E_v"] > 0
 
 
 def test_render_sees_the_sky_through_the_opening(tmp_path):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from radiosity import tolerances
+from radiosity.scene import tolerances
 from radiosity.pipeline import scene_settings, solve_scene
 from radiosity.results.grids import evaluate_grids
 from radiosity.scene.load import load_scene

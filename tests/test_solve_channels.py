@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.sparse import random as sparse_random
 
-from radiosity.transport import spectral as sp
+from radiosity.transport import system
 from radiosity.transport.solve import solve_patches
 
 
@@ -63,8 +63,8 @@ def test_all_at_once_equals_three_at_a_time():
         return res, res.B, res.B
 
     rho7, E7 = np.concatenate([rho, rho[:, :1]], axis=1), np.concatenate([E, E[:, :1]], axis=1)
-    H_all, _, sweeps_all = sp.solve_channels(solve, np.zeros_like(E7), rho7, E7)
-    H_three, _, sweeps_three = sp.solve_channels(solve, np.zeros_like(E7), rho7, E7, per_call=3)
+    H_all, _, sweeps_all = system.solve_channels(solve, np.zeros_like(E7), rho7, E7)
+    H_three, _, sweeps_three = system.solve_channels(solve, np.zeros_like(E7), rho7, E7, per_call=3)
     assert calls == [7, 3, 3, 3] and len(sweeps_all) == 1 and len(sweeps_three) == 3
     assert H_all.shape == H_three.shape == (K.shape[0], 7)
     assert np.max(np.abs(H_all - H_three)) <= 2e-9 * np.max(np.abs(H_three))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.errors import InputError
+from radiosity.scene.errors import InputError
 from raytrace.atomic import atomic_write
 
 #: the zones of an EN 12464-1 task area written as grids/TASK_ZONE.csv

@@ -7,7 +7,7 @@ For each ``[[task_areas]]`` entry (`radiosity.scene.tasks.TaskArea`):
   the floor or inside a solid are left out), each on EN 12464-1's grid (p = 0.2 x 5^log10(d),
   `radiosity.results.plan.standard_spacing`, points p'/2 in from the edges; the task may give its
   ``spacing``) at the task's height, horizontal illuminance by the grids' own evaluation
-  (`radiosity.results.point_light`): E_m (the mean) and U_o = E_min / E_m;
+  (`radiosity.transport.points.PointLight`): E_m (the mean) and U_o = E_min / E_m;
 - the standard's relations unless the scene gives its own: the surrounding's E_m 500 lx for a
   task of 750 lx or more, 300 for 500, 200 for 300 (and above 200), the task's own at or below
   200; its U_o >= 0.40; the background's E_m >= a third of the surrounding's, U_o >= 0.10;
@@ -223,7 +223,7 @@ def _observers(task, level_floor, up, posture_height):
     return out
 
 
-def _ugr_row(task, scene, sol, limit, views, tabular, settings, dim, floor, up, eye) -> dict:
+def _ugr_row(task, scene, sol, limit, views, tabular, settings, dim, floor, up, eye, light=None) -> dict:
     """The UGR_L row: the room's tabular UGR (CIE 190, `radiosity.results.ugr_table`), the views'
     CIE 117 values kept beside it; where no luminaire can be rated by the table, the worst of
     the views, else of four observers at the task's edges (CIE 117 formula)."""
@@ -256,7 +256,7 @@ def _ugr_row(task, scene, sol, limit, views, tabular, settings, dim, floor, up, 
         return _row("UGR_L", "task", limit, worst, worst <= limit, method="CIE 117 at the scene's views",
                     note=f"{why}; the worst of the views", **extra)
     observed = {k: v["UGR"] for k, v in view_ugr(scene, sol, _observers(task, floor, up, eye), settings,
-                                                 dim=dim).items() if v.get("UGR") is not None}
+                                                 dim=dim, light=light).items() if v.get("UGR") is not None}
     worst = max(observed.values(), default=None)
     return _row("UGR_L", "task", limit, worst, worst is not None and worst <= limit,
                 method="CIE 117 at four observers at the task's edges",
@@ -366,7 +366,7 @@ def evaluate_task(task, scene, sol, light, rays, views: dict, settings, dim, wal
             ok = ratio is not None and ratio >= lo and (hi is None or ratio <= hi)
             rows.append(_row("modelling", "task", lo if hi is None else [lo, hi], ratio, ok, height=eye))
     if "UGR_L" in req:
-        rows.append(_ugr_row(task, scene, sol, req["UGR_L"], views, tabular, settings, dim, floor, up, eye))
+        rows.append(_ugr_row(task, scene, sol, req["UGR_L"], views, tabular, settings, dim, floor, up, eye, light))
     if "R_a" in req:
         ra, how = colour_rendering(scene)
         rows.append(_row("R_a", "task", req["R_a"], ra, ra is not None and ra >= req["R_a"], note=how))

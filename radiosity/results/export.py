@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.errors import InputError
 from radiosity.results.polydata import to_polydata
+from radiosity.scene.errors import InputError
 from radiosity.results.solution import Solution
 from raytrace.atomic import atomic_write
 from raytrace.optics import tonemap

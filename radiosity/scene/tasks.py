@@ -86,7 +86,7 @@ class Compliance:
 
 def plan_axes(up) -> tuple[np.ndarray, np.ndarray]:
     """(e1, e2): the plan's axes, unit (3,) each, perpendicular to ``up`` (e1 x e2 = up), as
-    `radiosity.results.grids.lattice_for` lays work planes (world x projected, where it can)."""
+    `radiosity.transport.sensors.lattice_for` lays work planes (world x projected, where it can)."""
     up = np.asarray(up, dtype=np.float64)
     up = up / np.linalg.norm(up)
     e1 = np.array([1.0, 0, 0]) if abs(up[0]) < 0.9 else np.array([0, 1.0, 0])

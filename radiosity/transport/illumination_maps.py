@@ -44,7 +44,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from radiosity import tolerances
+from radiosity.scene import tolerances
 from raytrace.optics.colour import LUMINOUS
 
 #: a mirror surface whose polygons lie in at least this many planes is a faceted mirror (maps);
@@ -546,7 +546,7 @@ def trace_scene(scene, triangles, tri_material, tri_surface, objects, sources, s
 def check_texels(scene, texel: float) -> None:
     """Raise InputError (``solve.map_texel``) where a map of a polygon of the scene would have
     more than MAX_MAP_NODES nodes."""
-    from radiosity.errors import InputError
+    from radiosity.scene.errors import InputError
     from radiosity.scene.geometry import plane_frame, to_plane
 
     extents = []
@@ -620,7 +620,7 @@ class SensorMap:
     """A sensor grid's own map (`grid_caustic`): a box kernel round each of its points.
 
     The grid's points are its cells' centres, ``origin + (i + 1/2) su u + (j + 1/2) sv v``
-    (`radiosity.results.grids.lattice_for`). A point takes the flux of the rays crossing the
+    (`radiosity.transport.sensors.lattice_for`). A point takes the flux of the rays crossing the
     rectangle of sides ``kernel`` (ku, kv) centred on it, over that rectangle's area: the mean
     irradiance there, resolved at the grid's own spacing (at the map texel where that is
     finer), never spread beyond the point's own cell.

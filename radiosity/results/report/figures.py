@@ -19,7 +19,7 @@ DPI = 100
 
 def plan_axes(scene, grid, points: np.ndarray):
     """Two unit axes (e1, e2) (3,) of the plan: a work plane's horizontal axes (as
-    radiosity.results.grids.lattice_for lays them), or a rectangle grid's u and v."""
+    radiosity.transport.sensors.lattice_for lays them), or a rectangle grid's u and v."""
     if grid is not None and grid.height is None and grid.u is not None:
         u, v = np.asarray(grid.u, float), np.asarray(grid.v, float)
         return u / np.linalg.norm(u), v / np.linalg.norm(v)
