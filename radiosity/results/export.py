@@ -1,4 +1,5 @@
-"""Write a solution's lit mesh for other tools: VTK (.vtp, .vtk, .vtu) through pyvista, glTF
+"""Write a solution's lit mesh for other tools: VTK .vtp by a direct XML writer
+(`radiosity.results.vtp`), .vtk and .vtu through pyvista, glTF
 (.glb) and PLY with tone-mapped vertex colours.
 
 VTK files carry the cell arrays of DESIGN.md (radiosity, irradiance, illuminance, luminance,
@@ -35,6 +36,18 @@ from raytrace.optics import tonemap
 FORMATS = (".vtp", ".vtk", ".vtu", ".glb", ".ply")  # and .html through radiosity.results.viewer
 
 
+def solution_arrays(sol: Solution) -> tuple[dict, dict]:
+    """The VTK files' arrays of ``sol``: ({cell array name: (ne, ...)}, {point array name:
+    (nv, ...)}), in file order (DESIGN.md's names; ``hidden`` as uint8)."""
+    cells = {"radiosity": sol.radiosity, "irradiance": sol.irradiance, "direct": sol.direct,
+             "caustic": sol.caustic, "illuminance": sol.illuminance, "luminance": sol.luminance,
+             "reflectance": sol.reflectance, "emittance": sol.emittance, "area": sol.area,
+             "surface_id": sol.surface_id, "material_id": sol.material_id, "patch_id": sol.patch_id,
+             "hidden": sol.hidden.astype(np.uint8)}
+    points = {"radiosity": sol.vertex_values(sol.radiosity), "luminance": sol.vertex_values(sol.luminance)}
+    return cells, points
+
+
 def to_polydata(sol: Solution):
     """The solution as a pyvista.PolyData, one cell per element."""
     import pyvista as pv
@@ -44,24 +57,24 @@ def to_polydata(sol: Solution):
     faces = np.concatenate([np.concatenate([[s], c[:s]]) for s, c in zip(sizes, corners)]) \
         if len(corners) < 1000 else _faces_fast(corners, sizes)
     mesh = pv.PolyData(sol.vertices.copy(), faces=faces.astype(np.int64))
-    cd = mesh.cell_data
-    cd["radiosity"] = sol.radiosity
-    cd["irradiance"] = sol.irradiance
-    cd["direct"] = sol.direct
-    cd["caustic"] = sol.caustic
-    cd["illuminance"] = sol.illuminance
-    cd["luminance"] = sol.luminance
-    cd["reflectance"] = sol.reflectance
-    cd["emittance"] = sol.emittance
-    cd["area"] = sol.area
-    cd["surface_id"] = sol.surface_id
-    cd["material_id"] = sol.material_id
-    cd["patch_id"] = sol.patch_id
-    cd["hidden"] = sol.hidden.astype(np.uint8)
-    pd = mesh.point_data
-    pd["radiosity"] = sol.vertex_values(sol.radiosity)
-    pd["luminance"] = sol.vertex_values(sol.luminance)
+    cells, points = solution_arrays(sol)
+    for name, values in cells.items():
+        mesh.cell_data[name] = values
+    for name, values in points.items():
+        mesh.point_data[name] = values
     return mesh
+
+
+def write_vtp(sol: Solution, path, run_id: str | None = None) -> None:
+    """``sol`` as a .vtp file at ``path`` by the direct writer (`radiosity.results.vtp`): the
+    arrays of `to_polydata`, their dtypes kept, ``run_id`` as a field-data string; no pyvista."""
+    from radiosity.results.vtp import polydata_bytes, polygon_cells
+
+    conn, offsets = polygon_cells(sol.elem_corners)
+    cells, points = solution_arrays(sol)
+    data = polydata_bytes(np.asarray(sol.vertices, np.float64), conn, offsets, cell_data=cells,
+                          point_data=points, field_data={"run_id": [run_id]} if run_id is not None else None)
+    Path(path).write_bytes(data)
 
 
 def _faces_fast(corners, sizes):
@@ -240,7 +253,9 @@ def file_writer(sol: Solution, suffix: str, run_id: str | None = None):
     """A writer(tmp_path) of ``sol`` in the format of ``suffix`` (see FORMATS); a VTK file
     carries ``run_id`` in its field data (the run id of the solution set it belongs to)."""
     suffix = suffix.lower()
-    if suffix in (".vtp", ".vtk", ".vtu"):
+    if suffix == ".vtp":
+        return lambda tmp: write_vtp(sol, tmp, run_id)
+    if suffix in (".vtk", ".vtu"):
         def write_vtk(tmp):
             mesh = to_polydata(sol)
             if run_id is not None:
