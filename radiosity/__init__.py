@@ -6,3 +6,5 @@ lazily by the modules that need them, so ``import radiosity`` is fast.
 """
 
 __version__ = "0.1.0"
+
+import raytrace  # noqa: E402,F401  (first: a writable numba cache for every kernel, raytrace/jit_cache.py)
