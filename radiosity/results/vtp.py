@@ -18,7 +18,6 @@ Arrays keep their dtype (float64, int64, uint8, ...): a reader sees the arrays t
 from __future__ import annotations
 
 import zlib
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -29,6 +28,13 @@ _VTK_TYPE = {np.dtype(t): n for t, n in [
     ("int8", "Int8"), ("uint8", "UInt8"), ("int16", "Int16"), ("uint16", "UInt16"),
     ("int32", "Int32"), ("uint32", "UInt32"), ("int64", "Int64"), ("uint64", "UInt64"),
     ("float32", "Float32"), ("float64", "Float64")]}
+
+
+def quoteattr(text: str) -> str:
+    """``text`` as a double-quoted XML attribute value (xml.sax.saxutils.quoteattr pulls in
+    urllib.request: 25 ms of imports for a name)."""
+    return '"' + (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+                  .replace('"', "&quot;").replace("\n", "&#10;").replace("\t", "&#9;")) + '"'
 
 
 def _encoded(data: bytes) -> bytes:
