@@ -415,5 +415,27 @@ def main(argv=None) -> int:
         return 1
 
 
+def run() -> None:
+    """The `radiosity` console script and ``python -m cli``: `main`, then the process ends at
+    once. Python's own teardown (every module's finalizers, numba's and LLVM's, the GL driver's)
+    takes about a second after an ``analyze`` (benchmarks/cli_cold.py) and writes nothing; the
+    exit handlers still run (temporary folders, logging, a Dask cluster) and the streams are
+    flushed. If another non-daemon thread is still alive, Python's normal exit joins it."""
+    rc = main()
+    import atexit
+    import os
+    import threading
+
+    if any(t is not threading.main_thread() and t.is_alive() and not t.daemon for t in threading.enumerate()):
+        sys.exit(rc)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more to say
+            pass
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -1,0 +1,5 @@
+"""``python -m cli COMMAND ...``: the `radiosity` command (cli/main.py)."""
+
+from cli.main import run
+
+run()
