@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import Delaunay, cKDTree
 
 from radiosity.scene.geometry import inside_polygon
 
@@ -133,6 +132,8 @@ def _area(tri: np.ndarray) -> np.ndarray:
 def _delaunay(pts: np.ndarray) -> np.ndarray:
     """Counter-clockwise triangles (nt, 3) int64 of the Delaunay triangulation, without slivers
     of zero area (cocircular lattice points)."""
+    from scipy.spatial import Delaunay  # scipy.spatial: ~0.4 s of imports, only where a polygon is imprinted
+
     tris = Delaunay(pts).simplices.astype(np.int64)
     area = _area(pts[tris])
     flip = area < 0
@@ -148,6 +149,8 @@ def _clearance(p: np.ndarray, a: np.ndarray, b: np.ndarray, h: float) -> np.ndar
     out = np.full(len(p), h)
     if len(a) == 0 or len(p) == 0:
         return out
+    from scipy.spatial import cKDTree
+
     pairs = cKDTree(p).query_ball_tree(cKDTree(0.5 * (a + b)), 1.5 * h)
     i = np.repeat(np.arange(len(p)), [len(x) for x in pairs])
     if len(i) == 0:
@@ -217,6 +220,8 @@ def _sample_edges(pieces: list, h: float, tol: float):
         pairs.extend((base + k, base + k + 1) for k in range(n))
     pts = np.array(pts)
     # merge coincident points, the first of a cluster standing for it
+    from scipy.spatial import cKDTree
+
     groups = cKDTree(pts).query_ball_point(pts, tol)
     rep = np.array([min(g) for g in groups])
     keep, index = np.unique(rep, return_inverse=True)
