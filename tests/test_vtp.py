@@ -106,5 +106,9 @@ backend = "raycast"
         for name in b.keys():
             assert a[name].dtype == b[name].dtype, name
             np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    # the point arrays, reconstructed together, are what each reconstructed alone gives
+    for name, values in (("radiosity", sol.radiosity), ("luminance", sol.luminance)):
+        alone = sol.vertex_values(values)
+        np.testing.assert_allclose(ours.point_data[name], alone, rtol=1e-12, atol=1e-12 * np.abs(alone).max())
     with np.load(out / "solution.npz") as npz:
         assert str(ours.field_data["run_id"][0]) == str(npz["run_id"])
