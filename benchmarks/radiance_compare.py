@@ -12,7 +12,9 @@ own Y coefficients. Sensor points: the points of our own workplane CSV, normals 
 Runs, one after the other in this process (CPU is shared: compare within one run):
 1. radiosity analyze, balanced preset, fresh form-factor cache (form factors included), in a
    child process; its ``analyze_total`` is the time (the child's wall time, imports included, is
-   printed too);
+   printed too); then ``radiosity analyze --no-cache`` as a cold process (``_office_runs.cli_cold``),
+   its whole wall time (issue 21, part 4: within 2 s and 1.25x its stages, at a third of rtrace
+   -ab 5's error);
 2. radiosity analyze, fine preset, fresh cache: our converged stand-in (benchmarks/analysis.py
    shows fine within ~0.2 % RMS of the reference preset, which takes ~4 minutes);
 3. rtrace -I -h -ab 2 and -ab 5 with -ad 1024 -as 512 -aa 0.1 -ar 128 -n 2 -af (the issue's
@@ -69,6 +71,9 @@ def main(argv=None):
     R.analyze_in_child(R.OFFICE, "draft")  # warm-up (numba cache, GL driver), untimed
     bal = R.analyze_in_child(R.OFFICE, "balanced")
     print(f"  radiosity balanced: {bal['timings']['analyze_total']:.1f} s", flush=True)
+    cold = R.cli_cold(R.OFFICE)  # `radiosity analyze --no-cache` as a user runs it (issue 21, part 4)
+    print(f"  radiosity analyze --no-cache, cold process: {cold['wall']:.1f} s wall, stages "
+          f"{cold['timings']['total']:.1f} s", flush=True)
     fine = R.analyze_in_child(R.OFFICE, "fine")
     print(f"  radiosity fine: {fine['timings']['analyze_total']:.1f} s", flush=True)
     pts = bal["points"]
@@ -102,6 +107,8 @@ def main(argv=None):
     entries = [("radiosity analyze", "balanced, fresh cache", bal["timings"]["analyze_total"], bal["E"]),
                ("radiosity analyze", "fine, fresh cache (our reference)", fine["timings"]["analyze_total"],
                 fine_E)]
+    entries.append(("radiosity analyze --no-cache", "cold process, wall (stages "
+                    f"{cold['timings']['total']:.1f} s)", cold["wall"], cold["E"][R.match_points(pts, cold["points"])]))
     entries += results
     entries.append(("rtrace", f"{RTRACE_REF}, 2 runs averaged (Radiance reference)", s1 + s2, ref))
     for tool, settings, sec, E in entries:
@@ -132,6 +139,14 @@ def main(argv=None):
     print(f"target: analyze (balanced, {t_bal:.1f} s) at least 5x faster than rtrace -ab 5 ({t_ab5:.1f} s): "
           f"{t_ab5 / t_bal:.1f}x; RMS error vs the Radiance reference {100 * e_bal:.2f} % vs "
           f"{100 * e_ab5:.2f} % -> {'met' if ok else 'NOT met'}")
+    e_cold = R.rel_errors(cold["E"][R.match_points(pts, cold["points"])], ref)[0]
+    ratio = cold["wall"] / cold["timings"]["total"]
+    ok = cold["wall"] <= 2.0 and ratio <= 1.25 and e_cold <= e_ab5 / 3
+    print(f"target (issue 21, part 4): cold analyze --no-cache {cold['wall']:.2f} s wall within 2 s and "
+          f"{ratio:.2f}x of its stages' total ({cold['timings']['total']:.2f} s) within 1.25x, RMS error "
+          f"{100 * e_cold:.2f} % within a third of rtrace -ab 5's {100 * e_ab5:.2f} % "
+          f"({100 * e_ab5 / 3:.2f} %); rtrace -ab 5 {t_ab5:.1f} s = {t_ab5 / cold['wall']:.1f}x the cold "
+          f"process -> {'met' if ok else 'NOT met'}")
     print(f"(this script: {time.perf_counter() - t_start:.0f} s)")
 
 
