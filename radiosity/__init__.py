@@ -14,6 +14,7 @@ but this file; the stages' heavy parts (GL, Embree, VTK) are imported by the mod
 them when they run.
 """
 
+import raytrace  # noqa: F401  (first: a writable numba cache for every kernel, raytrace/jit_cache.py)
 from radiosity.version import __version__
 
 #: the Python API, all from `radiosity.api`

@@ -1,4 +1,5 @@
-"""Write a solution's lit mesh for other tools: VTK (.vtp, .vtk, .vtu) through pyvista, glTF
+"""Write a solution's lit mesh for other tools: VTK .vtp by a direct XML writer
+(`radiosity.results.vtp`), .vtk and .vtu through pyvista, glTF
 (.glb) and PLY with tone-mapped vertex colours.
 
 VTK files carry the cell arrays of docs/outputs.md (radiosity, irradiance, illuminance, luminance,
@@ -27,13 +28,25 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.results.polydata import to_polydata
+from radiosity.results.polydata import solution_arrays, to_polydata
 from radiosity.scene.errors import InputError
 from radiosity.results.solution import Solution
 from raytrace.atomic import atomic_write
 from raytrace.optics import tonemap
 
 FORMATS = (".vtp", ".vtk", ".vtu", ".glb", ".ply")  # and .html through radiosity.results.viewer
+
+
+def write_vtp(sol: Solution, path, run_id: str | None = None) -> None:
+    """``sol`` as a .vtp file at ``path`` by the direct writer (`radiosity.results.vtp`): the
+    arrays of `to_polydata`, their dtypes kept, ``run_id`` as a field-data string; no pyvista."""
+    from radiosity.results.vtp import polydata_bytes, polygon_cells
+
+    conn, offsets = polygon_cells(sol.elem_corners)
+    cells, points = solution_arrays(sol)
+    data = polydata_bytes(np.asarray(sol.vertices, np.float64), conn, offsets, cell_data=cells,
+                          point_data=points, field_data={"run_id": [run_id]} if run_id is not None else None)
+    Path(path).write_bytes(data)
 
 
 def solution_exposure(sol: Solution) -> float:
@@ -201,7 +214,9 @@ def file_writer(sol: Solution, suffix: str, run_id: str | None = None):
     """A writer(tmp_path) of ``sol`` in the format of ``suffix`` (see FORMATS); a VTK file
     carries ``run_id`` in its field data (the run id of the solution set it belongs to)."""
     suffix = suffix.lower()
-    if suffix in (".vtp", ".vtk", ".vtu"):
+    if suffix == ".vtp":
+        return lambda tmp: write_vtp(sol, tmp, run_id)
+    if suffix in (".vtk", ".vtu"):
         def write_vtk(tmp):
             mesh = to_polydata(sol)
             if run_id is not None:

@@ -6,13 +6,29 @@ from __future__ import annotations
 import numpy as np
 
 
+def solution_arrays(sol) -> tuple[dict, dict]:
+    """The VTK files' arrays of ``sol`` (a `radiosity.results.solution.Solution`): ({cell array
+    name: (ne, ...)}, {point array name: (nv, ...)}), in file order: cell arrays ``radiosity``
+    (n, 3) lm/m2, ``irradiance`` (n, 3) lux, ``direct`` (n, 3) lux, ``caustic`` (n,) lux,
+    ``illuminance`` (n,) lux, ``luminance`` (n,) cd/m2, ``reflectance``, ``emittance`` (n, 3),
+    ``area`` (n,) m2, ``surface_id``, ``material_id``, ``patch_id`` (n,) int64, ``hidden`` (n,)
+    uint8; point arrays ``radiosity`` and ``luminance`` interpolated to the vertices
+    (`Solution.vertex_values`)."""
+    cells = {"radiosity": sol.radiosity, "irradiance": sol.irradiance, "direct": sol.direct,
+             "caustic": sol.caustic, "illuminance": sol.illuminance, "luminance": sol.luminance,
+             "reflectance": sol.reflectance, "emittance": sol.emittance, "area": sol.area,
+             "surface_id": sol.surface_id, "material_id": sol.material_id, "patch_id": sol.patch_id,
+             "hidden": sol.hidden.astype(np.uint8)}
+    # one reconstruction of both (its stencils and planes are per vertex, its fits per column):
+    # half the export's time, the values within 1e-15 of two separate calls
+    both = sol.vertex_values(np.column_stack([sol.radiosity, sol.luminance]))
+    points = {"radiosity": np.ascontiguousarray(both[:, :3]), "luminance": np.ascontiguousarray(both[:, 3])}
+    return cells, points
+
+
 def to_polydata(sol):
     """The solution (a `radiosity.results.solution.Solution`) as a pyvista.PolyData, one cell
-    per element: cell arrays ``radiosity`` (n, 3) lm/m2, ``irradiance`` (n, 3) lux, ``direct``
-    (n, 3) lux, ``caustic`` (n,) lux, ``illuminance`` (n,) lux, ``luminance`` (n,) cd/m2,
-    ``reflectance``, ``emittance`` (n, 3), ``area`` (n,) m2, ``surface_id``, ``material_id``,
-    ``patch_id`` (n,) int64, ``hidden`` (n,) uint8; point arrays ``radiosity`` and
-    ``luminance`` interpolated to the vertices (`Solution.vertex_values`)."""
+    per element, with the arrays of `solution_arrays`."""
     import pyvista as pv
 
     corners = sol.elem_corners
@@ -20,23 +36,11 @@ def to_polydata(sol):
     faces = np.concatenate([np.concatenate([[s], c[:s]]) for s, c in zip(sizes, corners)]) \
         if len(corners) < 1000 else _faces_fast(corners, sizes)
     mesh = pv.PolyData(sol.vertices.copy(), faces=faces.astype(np.int64))
-    cd = mesh.cell_data
-    cd["radiosity"] = sol.radiosity
-    cd["irradiance"] = sol.irradiance
-    cd["direct"] = sol.direct
-    cd["caustic"] = sol.caustic
-    cd["illuminance"] = sol.illuminance
-    cd["luminance"] = sol.luminance
-    cd["reflectance"] = sol.reflectance
-    cd["emittance"] = sol.emittance
-    cd["area"] = sol.area
-    cd["surface_id"] = sol.surface_id
-    cd["material_id"] = sol.material_id
-    cd["patch_id"] = sol.patch_id
-    cd["hidden"] = sol.hidden.astype(np.uint8)
-    pd = mesh.point_data
-    pd["radiosity"] = sol.vertex_values(sol.radiosity)
-    pd["luminance"] = sol.vertex_values(sol.luminance)
+    cells, points = solution_arrays(sol)
+    for name, values in cells.items():
+        mesh.cell_data[name] = values
+    for name, values in points.items():
+        mesh.point_data[name] = values
     return mesh
 
 
