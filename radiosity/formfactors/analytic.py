@@ -125,40 +125,13 @@ def _contour_sum(p: np.ndarray, n: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Lambert's contour sum over the polygon clipped above each point's tangent plane.
 
     p, n : (m, 3) points and unit normals; poly : (k, 3). Returns (m,) ``-1/(2 pi) sum beta n.g``,
-    positive when the polygon's counter-clockwise side faces the point.
+    positive when the polygon's counter-clockwise side faces the point
+    (`radiosity.formfactors.lambert`, the one compiled copy of the law).
     """
-    m, k = p.shape[0], poly.shape[0]
-    r = poly[None, :, :] - p[:, None, :]  # (m, k, 3), vertices relative to each point
-    h = np.einsum("mkc,mc->mk", r, n)  # (m, k), height above the tangent plane
-    r1, h1 = np.roll(r, -1, axis=1), np.roll(h, -1, axis=1)
+    from radiosity.formfactors.lambert import contour_sums
 
-    # Sutherland-Hodgman, one slot pair per edge j: vertex j (kept when h_j >= 0), then the
-    # crossing of edge j -> j+1 with the plane (when the edge crosses it strictly)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(h != h1, h / (h - h1), 0.0)
-    crossing = ((h > 0) & (h1 < 0)) | ((h < 0) & (h1 > 0))
-    slots = np.empty((m, 2 * k, 3))
-    slots[:, 0::2] = r
-    slots[:, 1::2] = r + frac[..., None] * (r1 - r)
-    valid = np.empty((m, 2 * k), dtype=bool)
-    valid[:, 0::2] = h >= 0
-    valid[:, 1::2] = crossing
-
-    # compact each row: the clipped polygon's vertices first, in order
-    order = np.argsort(~valid, axis=1, kind="stable")
-    q = np.take_along_axis(slots, order[..., None], axis=1)
-    count = valid.sum(axis=1)
-    idx = np.arange(2 * k)
-    nxt = np.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
-    q1 = np.take_along_axis(q, nxt[..., None], axis=1)
-
-    c = np.cross(q, q1)  # (m, 2k, 3)
-    c_len = np.linalg.norm(c, axis=2)
-    beta = np.arctan2(c_len, np.einsum("mkc,mkc->mk", q, q1))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        term = np.where(c_len > 0, beta * np.einsum("mkc,mc->mk", c, n) / c_len, 0.0)
-    term = np.where(idx[None, :] < count[:, None], term, 0.0)
-    return -term.sum(axis=1) / (2.0 * math.pi)
+    return contour_sums(np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64),
+                        np.ascontiguousarray(poly, dtype=np.float64))
 
 
 # ---------------------------------------------------------------------------------------------
