@@ -119,6 +119,9 @@ def _solver_options(p):
     p.add_argument("--preset", choices=PRESETS, help="solver preset (default: the scene's, else balanced)")
     p.add_argument("--backend", choices=["auto", "hemicube", "raycast"], help="form-factor backend")
     p.add_argument("--method", choices=["gauss-seidel", "jacobi", "gmres"], help="linear solver")
+    p.add_argument("--transport", choices=["auto", "matrix", "hierarchical"],
+                   help="light transport: form-factor matrix or hierarchical links (default: the "
+                   "scene's [solve] transport, else auto: the hierarchy for large scenes)")
     p.add_argument("--hemicube", type=int, help="hemicube resolution (pixels across the top face)")
     p.add_argument("--rays", type=int, help="rays per element and per sensor point")
     p.add_argument("--subdivision-threshold", type=float, metavar="T",
@@ -139,7 +142,8 @@ def _settings(args, scene):
 
     return scene_settings(scene, preset=args.preset, backend=args.backend, method=args.method,
                           hemicube=args.hemicube, rays=args.rays,
-                          subdivision_threshold=args.subdivision_threshold)
+                          subdivision_threshold=args.subdivision_threshold,
+                          transport=getattr(args, "transport", None))
 
 
 def _log(args):

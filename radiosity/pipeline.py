@@ -60,7 +60,15 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     settings = settings or scene_settings(scene)
     timer = Timer()
     say = log or (lambda msg: None)
-    check_budget(scene, settings)  # refuse a mesh out of memory's reach before any work
+    from radiosity.transport.hierarchy.memory import check_hierarchy_budget, choose_transport
+
+    transport = choose_transport(scene, settings)
+    hierarchical = transport == "hierarchical"
+    # refuse a mesh out of memory's reach before any work, by what the chosen method stores
+    if hierarchical:
+        check_hierarchy_budget(scene, settings)
+    else:
+        check_budget(scene, settings)
     from radiosity.transport import illumination_maps as imaps
     from radiosity.transport.specular import has_specular
 
@@ -81,24 +89,31 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
 
     ff = None
     with timer.stage("form_factors"):
-        backend = settings.backend
-        if backend == "auto":
-            from radiosity.formfactors import choose_backend, probe_renderer
-
-            backend = choose_backend(probe_renderer()[0] if gl is None else gl)
         from radiosity.transport.specular import has_specular, specular_patches
 
         spec = specular_patches(scene.materials, mesh.patch_material) if has_specular(scene.materials) else None
-        key = ff_cache.cache_key(mesh, backend, settings, spec)
-        if use_cache:
-            ff = ff_cache.load(key, cache_folder)
-        cached = ff is not None
-        if ff is None:
-            ff = compute_form_factors(mesh, settings, backend=backend, workers=workers,
-                                      progress=progress, gl=gl, client=client, specular=spec)
+        if hierarchical:  # no rows: the elements' own rays find the hidden ones and the closures
+            from radiosity.transport.hierarchy.stage import leaf_rays
+
+            backend, key, cached = "raycast", None, False
+            ff = leaf_rays(mesh, settings, spec)
+        else:
+            backend = settings.backend
+            if backend == "auto":
+                from radiosity.formfactors import choose_backend, probe_renderer
+
+                backend = choose_backend(probe_renderer()[0] if gl is None else gl)
+            key = ff_cache.cache_key(mesh, backend, settings, spec)
             if use_cache:
-                ff_cache.store(key, ff, cache_folder)
-    say(f"form factors: {ff.backend} ({'cached' if cached else ff.renderer})")
+                ff = ff_cache.load(key, cache_folder)
+            cached = ff is not None
+            if ff is None:
+                ff = compute_form_factors(mesh, settings, backend=backend, workers=workers,
+                                          progress=progress, gl=gl, client=client, specular=spec)
+                if use_cache:
+                    ff_cache.store(key, ff, cache_folder)
+    say(f"form factors: {ff.backend} ({'cached' if cached else ff.renderer})"
+        + (" for the hierarchy's hidden elements and closures" if hierarchical else ""))
 
     mats = scene.materials
     from raytrace.optics.bsdf import effective_reflectance  # glossy parts folded: the material rule
@@ -146,10 +161,17 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             direct = direct + (dl_open + dl_caustic)[:, None]
         say(f"daylight: {', '.join(daylight_info['ran']) or 'nothing above the horizon'}")
     with timer.stage("solve"):
-        result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
+        if hierarchical:
+            from radiosity.transport.hierarchy import memory as hier_memory
+            from radiosity.transport.hierarchy.stage import solve as solve_hierarchical
+
+            result, H, B = solve_hierarchical(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct,
+                                              max_links=hier_memory.max_links(scene, settings), log=say)
+        else:
+            result, H, B = _solve_system(mesh, ff, direct, rho_m, emit_m, spec, settings, emit_direct)
     refinement = None
     hanging = np.zeros((0, 3), dtype=np.int64)
-    if settings.subdivision_threshold > 0:
+    if settings.subdivision_threshold > 0 and not hierarchical:
         from radiosity.transport.refinement import Refinement
 
         with timer.stage("adaptive"):
@@ -173,7 +195,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     visible = ~ff.hidden
     rho_e = rho_m[mesh.elem_material]
     emit_e = emit_m[mesh.elem_material]
-    rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
+    # what each element's form factors sum to: its row, or the closure its links were scaled to
+    rowsum = ff.closure if hierarchical else np.asarray(ff.matrix.sum(axis=1)).ravel()
     rho_kept = rho_e
     if spec is not None:
         from radiosity.transport.specular import MIRROR, PANE
@@ -210,6 +233,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
         "solver": {"method": result.method, "iterations": result.iterations,
                    "final_residual": result.residual, "error_estimate": result.error_bound,
                    "converged": result.converged, "tolerance": settings.tolerance},
+        "transport": (result.record if hierarchical else
+                      _matrix_record(ff, mesh, result, refinement)),
         "energy": balance,
         "adaptive": refinement,
         "emitters": emitter_info,
@@ -225,6 +250,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
                    + (daylight_info["ran"] if daylight_info else []) + ["solve"]
                    + (["adaptive"] if refinement is not None else []),
                    "skipped": {**_skipped(scene, emitter_info, beam_info),
+                               **({"adaptive": "the hierarchy refines its links, not the mesh"}
+                                  if hierarchical and settings.subdivision_threshold > 0 else {}),
                                **(daylight_info["skipped"] if daylight_info else
                                   {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"}),
                                **({} if maps is not None else {"illumination_maps": imaps.skip_reason(scene)})}},
@@ -243,6 +270,16 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
     if trace is not None:
         sol.outputs["caustics.vtp"] = caustics_writer(trace, beam_sources)
     return sol
+
+
+def _matrix_record(ff, mesh, result, refinement) -> dict:
+    """summary.json "transport" of the matrix path: its stored form factors as the links."""
+    F = ff.matrix
+    nnz = int(F.nnz)
+    return {"method": "matrix", "links": nnz, "links_per_element": nnz / max(mesh.n_elements, 1),
+            "bytes": int(F.data.nbytes + F.indices.nbytes + F.indptr.nbytes),
+            "rounds": 1 + (len(refinement.get("rounds", [])) if refinement else 0),
+            "error_estimate": float(result.error_bound)}
 
 
 def _direct_per_source(mesh, sources, hidden, use_cache, cache_folder, spec=None):

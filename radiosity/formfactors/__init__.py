@@ -75,6 +75,21 @@ def classify_hidden(matrix, back, mesh=None):
     so elements half under a solid are rare.)
     """
     rows = np.asarray(matrix.sum(axis=1)).ravel()
+    hidden, scale = hidden_and_row_scale(rows, back, mesh)
+    # scale the rows in place: F can be gigabytes
+    matrix = matrix.tocsr()
+    matrix.data *= np.repeat(scale.astype(np.float32), np.diff(matrix.indptr))
+    matrix.eliminate_zeros()
+    return hidden, matrix
+
+
+def hidden_and_row_scale(rows, back, mesh=None):
+    """(hidden (ne,) bool, scale (ne,) float64) from each element's row sum (the fraction of its
+    hemisphere landing on patches' fronts) and back-face fraction, by the rules of
+    `classify_hidden`: the hidden get scale 0, a crack's row 1 / (1 - back), the others 1. The
+    matrix path scales its rows by it; the hierarchy its leaves' closure."""
+    rows = np.asarray(rows, dtype=np.float64)
+    back = np.asarray(back, dtype=np.float64)
     empty = rows < tolerances.HIDDEN_EMPTY_ROW
     hidden = back >= tolerances.HIDDEN_BACKFACE_FRACTION
     if mesh is not None:
@@ -88,11 +103,7 @@ def classify_hidden(matrix, back, mesh=None):
     # subdivisions (a T-junction): the solid is closed, so spread that bit over the row
     crack = back < tolerances.CRACK_BACKFACE_FRACTION
     scale = np.where(hidden, 0.0, np.where(crack, 1.0 / np.maximum(1.0 - back, 0.5), 1.0))
-    # scale the rows in place: F can be gigabytes
-    matrix = matrix.tocsr()
-    matrix.data *= np.repeat(scale.astype(np.float32), np.diff(matrix.indptr))
-    matrix.eliminate_zeros()
-    return hidden, matrix
+    return hidden, scale
 
 
 def default_workers() -> int:

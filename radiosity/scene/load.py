@@ -490,6 +490,7 @@ SOLVE_KEYS = {
     "specular_depth": int, "specular_threshold": float, "subdivision_threshold": float,
     "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
     "map_texel": float,  # illumination maps' texel size (length unit)
+    "transport": str, "link_tolerance": float,  # the light transport (radiosity.scene.settings)
 }
 
 

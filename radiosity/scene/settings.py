@@ -11,6 +11,14 @@ mesh. Explicit ``[solve]`` keys override the preset; their lengths are in the sc
 | fine      | 2000             | 0.1 m2    | 4              | 256      | 2048         | 1e-5      | 1 cm      |
 | reference | 5000             | 0.04 m2   | 4              | 512      | 8192         | 1e-6      | 0.5 cm    |
 
+The light transport (``transport``): ``matrix`` (element-to-patch form-factor rows, solved on
+the patches) or ``hierarchical`` (links between a hierarchy of elements and clusters,
+`radiosity.transport.hierarchy`); ``auto`` (the default) takes the matrix up to
+AUTO_HIERARCHY_ELEMENTS estimated elements, where it is faster, and the hierarchy above
+(benchmarks/scale.py measured the crossover). ``link_tolerance`` is the hierarchy's: a link is
+kept when the power it carries is below that share of the power all surfaces send out; per
+preset: draft 1e-3, balanced 1e-4, fine 3e-5, reference 1e-5.
+
 ``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
 
@@ -35,13 +43,13 @@ from radiosity.errors import InputError
 
 PRESETS = {
     "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3,
-                  map_texel=0.05),
+                  map_texel=0.05, link_tolerance=1e-3),
     "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4,
-                     map_texel=0.02),
+                     map_texel=0.02, link_tolerance=1e-4),
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
-                 subdivision_threshold=0.15, map_texel=0.01),
+                 subdivision_threshold=0.15, map_texel=0.01, link_tolerance=3e-5),
     "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6,
-                      map_texel=0.005),
+                      map_texel=0.005, link_tolerance=1e-5),
 }
 PHOTON_PRESETS = {
     "draft": dict(global_photons=50_000, caustic_photons=20_000, volume_photons=20_000, k=30, gather=4),
@@ -52,6 +60,9 @@ PHOTON_PRESETS = {
 }
 BACKENDS = ("auto", "hemicube", "raycast")
 METHODS = ("gauss-seidel", "jacobi", "gmres")
+TRANSPORTS = ("auto", "matrix", "hierarchical")
+#: ``transport = "auto"`` takes the hierarchy above this many (estimated) elements
+AUTO_HIERARCHY_ELEMENTS = 20_000
 
 
 @dataclass(frozen=True)
@@ -72,6 +83,8 @@ class Settings:
         mirrors, `radiosity.transport.illumination_maps`): 5, 2, 1, 0.5 cm by preset
     backend : "auto" | "hemicube" | "raycast"
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
+    transport : "auto" | "matrix" | "hierarchical" (see the module docstring)
+    link_tolerance : the hierarchy's link threshold, a share of the power the surfaces send out
     """
 
     preset: str
@@ -90,6 +103,8 @@ class Settings:
     max_elements: int = 0
     max_subdivision_depth: int = 3
     map_texel: float = 0.02
+    transport: str = "auto"
+    link_tolerance: float = 1e-4
 
     def formfactor_key(self) -> dict:
         """The settings that change form factors (for the cache key)."""
@@ -109,7 +124,8 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
     patch = min(p["cap"], total_area / p["patches"])
     s = Settings(preset=name, max_patch_area=patch, max_element_area=patch / p["elements_per_patch"],
                  hemicube=p["hemicube"], rays=p["rays"], tolerance=p["tolerance"],
-                 subdivision_threshold=p.get("subdivision_threshold", 0.0), map_texel=p["map_texel"])
+                 subdivision_threshold=p.get("subdivision_threshold", 0.0), map_texel=p["map_texel"],
+                 link_tolerance=p["link_tolerance"])
     area_scale = unit_scale**2
     explicit = {}
     for key in ("max_patch_area", "max_element_area", "min_element_area"):
@@ -121,7 +137,7 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
     for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",
                 "specular_depth", "specular_threshold", "subdivision_threshold", "max_elements",
-                "max_subdivision_depth"):
+                "max_subdivision_depth", "transport", "link_tolerance"):
         if key in solve:
             explicit[key] = solve[key]
     explicit.update({k: v for k, v in overrides.items() if v is not None})
@@ -130,6 +146,10 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         raise InputError(file, "solve.backend", f"'{s.backend}' is not one of {', '.join(BACKENDS)}")
     if s.method not in METHODS:
         raise InputError(file, "solve.method", f"'{s.method}' is not one of {', '.join(METHODS)}")
+    if s.transport not in TRANSPORTS:
+        raise InputError(file, "solve.transport", f"'{s.transport}' is not one of {', '.join(TRANSPORTS)}")
+    if not (isinstance(s.link_tolerance, (int, float)) and 0 < s.link_tolerance < 1):
+        raise InputError(file, "solve.link_tolerance", f"{s.link_tolerance!r} must be a number above 0 and below 1")
     if not 8 <= s.hemicube <= 4096 or s.hemicube % 2:
         raise InputError(file, "solve.hemicube", f"{s.hemicube} must be an even number from 8 to 4096")
     if s.tolerance >= 1:

@@ -1,0 +1,126 @@
+"""What the hierarchy stores, estimated before any work; the choice of transport.
+
+Estimate for E elements (counted from the surfaces' areas and the element limit by
+`radiosity.mesh.budget.estimate`, no meshing):
+    mesh        E x MESH_BYTES_PER_ELEMENT (radiosity.mesh.budget)
+    nodes       E x NODE_BYTES_PER_ELEMENT: at most 2 E nodes of the tree (sample points, boxes,
+                half-axis areas, ranges), the leaves' outlines, and the solve's arrays per
+                element and per receiver slot (radiosity.transport.hierarchy.tree, .solve)
+    links       E x LINKS_PER_ELEMENT_BOUND x LINK_BYTES x 2: receiver, source, factor and
+                visibility of every link, in arrays that grow by doubling
+    work        WORK_BYTES: the batches of rays (closure, visibility) and candidate links
+The bound on links per element is above what the benchmarks measured (benchmarks/scale.py:
+at most about 12 on the sample rooms and the office floor at any size); the solve also stops
+refining at the links the budget holds (`max_links`), recorded as ``capped``.
+
+`choose_transport` resolves ``[solve] transport = "auto"``: the matrix below
+AUTO_HIERARCHY_ELEMENTS elements (where it was faster, benchmarks/scale.py), or where the
+hierarchy cannot carry the scene's specular paths; the hierarchy above, and wherever the matrix
+would not fit in memory but the hierarchy would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from radiosity.errors import InputError
+from radiosity.mesh import budget
+from radiosity.transport.hierarchy.links import LINK_BYTES
+
+#: bytes per element of the tree, the leaves' outlines and the solve's arrays (measured peak
+#: less the mesh and the links, benchmarks/scale.py, rounded up)
+NODE_BYTES_PER_ELEMENT = 2400
+#: links per element the estimate allows for (measured: see the module docstring)
+LINKS_PER_ELEMENT_BOUND = 30
+#: the batches of rays and candidates (bytes)
+WORK_BYTES = 600e6
+
+
+@dataclass(frozen=True)
+class HierarchyEstimate:
+    """Counts and bytes of the hierarchy of a mesh at (max_patch_area, max_element_area) m2."""
+
+    elements: float
+    patches: float
+
+    @property
+    def mesh_bytes(self) -> float:
+        return self.elements * budget.MESH_BYTES_PER_ELEMENT
+
+    @property
+    def node_bytes(self) -> float:
+        return self.elements * NODE_BYTES_PER_ELEMENT
+
+    @property
+    def link_bytes(self) -> float:
+        return self.elements * LINKS_PER_ELEMENT_BOUND * LINK_BYTES * 2
+
+    @property
+    def bytes(self) -> float:
+        return self.mesh_bytes + self.node_bytes + self.link_bytes + WORK_BYTES
+
+
+def estimate(scene, settings) -> HierarchyEstimate:
+    est = budget.estimate(budget.polygon_areas(scene), settings.max_patch_area, settings.max_element_area)
+    return HierarchyEstimate(elements=est.elements, patches=est.patches)
+
+
+def _gb(n: float) -> str:
+    return f"{n / 1e9:.3g} GB"
+
+
+def check_hierarchy_budget(scene, settings, *, memory: int | None = None) -> HierarchyEstimate:
+    """Raise InputError (``solve.max_element_area``) if the hierarchy of ``settings`` would not
+    fit in ``memory`` bytes (default: the available memory), naming what it would store; else
+    the estimate."""
+    est = estimate(scene, settings)
+    avail = budget.available_memory() if memory is None else int(memory)
+    allowed = budget.MEMORY_FRACTION * avail
+    if est.bytes <= allowed:
+        return est
+    unit2 = float(getattr(scene, "unit_scale", 1.0)) ** 2
+    per_element = est.bytes / max(est.elements, 1.0)
+    fit = max((allowed - WORK_BYTES) / per_element, 0.0)
+    scale = est.elements / fit if fit > 0 else math.inf
+    advice = ("the scene does not fit at any element size" if not math.isfinite(scale) else
+              f"about {fit:.3g} elements fit: max_element_area = "
+              f"{settings.max_element_area * scale / unit2:.3g} in the scene's unit^2 or more")
+    raise InputError(
+        getattr(scene, "path", None), "solve.max_element_area",
+        f"hierarchical radiosity at max_element_area = {settings.max_element_area / unit2:.3g} would make "
+        f"about {est.elements:.3g} elements and need {_gb(est.bytes)}: {_gb(est.mesh_bytes)} for the mesh, "
+        f"{_gb(est.node_bytes)} for the nodes and leaves, {_gb(est.link_bytes)} for up to "
+        f"{LINKS_PER_ELEMENT_BOUND} links per element ({LINK_BYTES} bytes each, arrays grown by doubling) "
+        f"and {_gb(WORK_BYTES)} for the ray batches; that exceeds the {_gb(allowed)} budgeted of "
+        f"{_gb(avail)} available; {advice}")
+
+
+def max_links(scene, settings, *, memory: int | None = None) -> int:
+    """The links the memory left after the mesh and nodes holds (the refinement's cap)."""
+    est = estimate(scene, settings)
+    avail = budget.available_memory() if memory is None else int(memory)
+    left = budget.MEMORY_FRACTION * avail - est.mesh_bytes - est.node_bytes - WORK_BYTES
+    return int(max(left, 0) / (2 * LINK_BYTES))
+
+
+def choose_transport(scene, settings, *, memory: int | None = None) -> str:
+    """"matrix" or "hierarchical" for settings.transport (see the module docstring)."""
+    if settings.transport != "auto":
+        return settings.transport
+    from radiosity.scene.settings import AUTO_HIERARCHY_ELEMENTS
+
+    est = estimate(scene, settings)
+    if getattr(settings, "subdivision_threshold", 0) > 0 and est.elements <= AUTO_HIERARCHY_ELEMENTS:
+        return "matrix"
+    if est.elements > AUTO_HIERARCHY_ELEMENTS:
+        return "hierarchical"
+    try:
+        budget.check_budget(scene, settings, memory=memory)
+    except InputError:
+        try:
+            check_hierarchy_budget(scene, settings, memory=memory)
+        except InputError:
+            return "matrix"  # neither fits: the matrix's refusal names the patch size that would
+        return "hierarchical"
+    return "matrix"

@@ -1,0 +1,184 @@
+"""Refinement of links by the BF oracle (Hanrahan, Salzman and Aupperle 1991).
+
+Starting from the root linked to itself, a candidate link is classified
+(`radiosity.transport.hierarchy.kernels.classify`): dropped, kept, or replaced by the links of
+its receiver's or its source's children, until every link carries at most ``eps`` lumens
+(B_s F_rs A_r, luminous). A kept link's visibility is then cast
+(`radiosity.transport.hierarchy.visibility`); one that is partly visible and carries more than
+PARTIAL_SHARE of ``eps`` is split again, on the receiver's side where it can be (a shadow's edge
+crosses it: the receiver shows it), one that is not visible at all is dropped.
+
+Candidates are processed depth first in chunks (memory stays bounded by the chunk size times the
+depth). `recheck` refines the kept links again after a solve, with the new radiosities: those
+now above ``eps`` are split (links are never merged back).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from radiosity.transport.hierarchy import kernels as K
+from radiosity.transport.hierarchy.tree import CLUSTER, LEAF, SAMPLES
+
+#: candidates classified per chunk
+CHUNK = 1 << 19
+#: a partly visible link carrying more than this share of eps is split again
+PARTIAL_SHARE = 0.25
+
+
+@njit(cache=True)
+def _split_sides(rs, ss, kind, area):  # pragma: no cover - compiled
+    """(m,) SPLIT_R / SPLIT_S for the larger non-leaf node of each link, FINAL for two leaves."""
+    out = np.empty(len(rs), np.int8)
+    for t in range(len(rs)):
+        r, s = rs[t], ss[t]
+        r_ok = kind[r] != LEAF
+        s_ok = kind[s] != LEAF
+        if r_ok and (area[r] >= area[s] or not s_ok):
+            out[t] = K.SPLIT_R
+        elif s_ok:
+            out[t] = K.SPLIT_S
+        else:
+            out[t] = K.FINAL
+    return out
+
+
+@njit(cache=True)
+def _split_receiver_first(rs, ss, kind):  # pragma: no cover - compiled
+    """(m,) SPLIT_R where the receiver is no leaf, else SPLIT_S where the source is none, else
+    FINAL."""
+    out = np.empty(len(rs), np.int8)
+    for t in range(len(rs)):
+        if kind[rs[t]] != LEAF:
+            out[t] = K.SPLIT_R
+        elif kind[ss[t]] != LEAF:
+            out[t] = K.SPLIT_S
+        else:
+            out[t] = K.FINAL
+    return out
+
+
+class Refiner:
+    """Refines candidate links of ``tree`` into ``links`` (a `radiosity.transport.hierarchy.
+    links.Links`), with ``visibility`` (a `Visibility`) for the kept ones, and counts its work."""
+
+    def __init__(self, tree, links, visibility, *, max_links: int | None = None):
+        self.tree, self.links, self.visibility = tree, links, visibility
+        self.max_links = max_links
+        self.stats = {"candidates": 0, "kept": 0, "occluded": 0, "split_partial": 0,
+                      "dense_visibility": 0, "classify_seconds": 0.0, "visibility_seconds": 0.0,
+                      "capped": False}
+
+    def refine(self, rs, ss, b_oracle, eps: float, *, via: int = -1, factor=None) -> None:
+        """Refine candidates (rs, ss) (m,) int64 under the oracle (b_oracle (n,) luminous lm/m2,
+        eps lm). ``factor`` replaces the straight link factor for specular paths (via >= 0)."""
+        t = self.tree
+        stack = [(np.asarray(rs, np.int64), np.asarray(ss, np.int64))]
+        while stack:
+            r, s = stack.pop()
+            if len(r) > CHUNK:
+                for a in range(0, len(r), CHUNK):
+                    stack.append((r[a:a + CHUNK], s[a:a + CHUNK]))
+                continue
+            if len(r) == 0:
+                continue
+            self.stats["candidates"] += len(r)
+            f, err, status = self._classify(r, s, b_oracle, eps, factor)
+            fin = np.flatnonzero(status == K.FINAL)
+            if self.max_links is not None and len(self.links) + len(fin) > self.max_links:
+                self.stats["capped"] = True  # out of the link budget: keep what is linked
+                fin = fin[: max(self.max_links - len(self.links), 0)]
+                status[:] = K.DROP
+            if len(fin):
+                t0 = time.perf_counter()
+                v = self._visibility(r[fin], s[fin], via)
+                # a heavy link whose few rays all agree: every pair of sample points again
+                sure = np.flatnonzero(((v <= 0) | (v >= 1)) & (err[fin] > PARTIAL_SHARE * eps)
+                                      & ((t.kind[r[fin]] != LEAF) | (t.kind[s[fin]] != LEAF)))
+                if len(sure):
+                    v[sure] = self._visibility(r[fin[sure]], s[fin[sure]], via, dense=True)
+                    self.stats["dense_visibility"] += len(sure)
+                self.stats["visibility_seconds"] += time.perf_counter() - t0
+                partial = (v > 0) & (v < 1) & (err[fin] > PARTIAL_SHARE * eps)
+                if partial.any():
+                    # a shadow's edge crosses the link: resolve it on the receiver, where it shows
+                    sides = _split_receiver_first(r[fin[partial]], s[fin[partial]], t.kind)
+                    again = sides != K.FINAL
+                    status[fin[partial][again]] = sides[again]
+                    self.stats["split_partial"] += int(again.sum())
+                    partial[np.flatnonzero(partial)[~again]] = False
+                keep = (v > 0) & ~partial
+                self.stats["occluded"] += int((v <= 0).sum())
+                self._store(r[fin[keep]], s[fin[keep]], f[fin[keep]], v[keep], via)
+            cr, cs = K.expand(r, s, status, t.first_child, t.n_child)
+            if len(cr):
+                stack.append((cr, cs))
+
+    def _visibility(self, r, s, via, *, dense=False):
+        if via >= 0:
+            return self.visibility(r, s, via=via, dense=dense)
+        return self.visibility(r, s, dense=dense)
+
+    def _classify(self, r, s, b_oracle, eps, factor=None):
+        """(factors (m, 6), oracle error (m,), status (m,)) of candidates (r, s)."""
+        t = self.tree
+        t0 = time.perf_counter()
+        f = np.empty((len(r), 6))
+        err = np.empty(len(r))
+        status = np.empty(len(r), np.int8)
+        if factor is None:
+            K.classify(r, s, t.kind, t.lo, t.hi, t.polygon, t.elem, t.area, t.normal, t.axes,
+                       t.lower, t.upper, t.centre, t.radius, t.points, t.corners, t.n_corners,
+                       t.outline, t.has_outline, b_oracle, eps, f, err, status)
+        else:
+            factor(r, s, b_oracle, eps, f, err, status)
+        self.stats["classify_seconds"] += time.perf_counter() - t0
+        return f, err, status
+
+    def _store(self, r, s, f, v, via) -> None:
+        if len(r) == 0:
+            return
+        t = self.tree
+        cluster = t.kind[r] == CLUSTER
+        self.stats["kept"] += len(r)
+        if (~cluster).any():
+            self.links.store(via, 1).append(r[~cluster], s[~cluster], f[~cluster, :1], v[~cluster])
+        if cluster.any():
+            self.links.store(via, 6).append(r[cluster], s[cluster], f[cluster], v[cluster])
+
+    def recheck(self, b_oracle, eps: float, *, factors: dict | None = None) -> int:
+        """Split the kept links the oracle now refines (b_oracle after a solve): those whose
+        power could exceed ``eps`` are classified again, and replaced by their children links
+        where the oracle splits them. Returns how many were split."""
+        t = self.tree
+        split = 0
+        for store in list(self.links):
+            if len(store) == 0:
+                continue
+            r = store.recv.astype(np.int64)
+            s = store.src.astype(np.int64)
+            if store.width == 1:
+                f_eff = store.ff[:, 0].astype(np.float64)
+            else:
+                f_eff = (store.ff.astype(np.float64) * t.axes[r]).sum(axis=1) / t.area[r]
+            # the oracle's error is at most SAMPLES times the power the link carries unoccluded
+            maybe = np.flatnonzero(b_oracle[s] * f_eff * t.area[r] * SAMPLES > eps)
+            if len(maybe) == 0:
+                continue
+            factor = None if factors is None else factors.get(store.via)
+            status = self._classify(r[maybe], s[maybe], b_oracle, eps, factor)[2]
+            go = (status == K.SPLIT_R) | (status == K.SPLIT_S)
+            idx = maybe[go]
+            if len(idx) == 0:
+                continue
+            mask = np.zeros(len(store), bool)
+            mask[idx] = True
+            rr, ss, st = r[idx], s[idx], status[go]
+            store.remove(mask)
+            split += len(idx)
+            cr, cs = K.expand(rr, ss, st, t.first_child, t.n_child)
+            self.refine(cr, cs, b_oracle, eps, via=store.via, factor=factor)
+        return split
