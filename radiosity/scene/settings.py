@@ -17,7 +17,7 @@ the patches) or ``hierarchical`` (links between a hierarchy of elements and clus
 AUTO_HIERARCHY_ELEMENTS estimated elements, where it is faster, and the hierarchy above
 (benchmarks/scale.py measured the crossover). ``link_tolerance`` is the hierarchy's: a link is
 kept when the power it carries is below that share of the power all surfaces send out; per
-preset: draft 1e-3, balanced 1e-4, fine 3e-5, reference 1e-5.
+preset: draft 3e-4, balanced 1e-4, fine 3e-5, reference 1e-5.
 
 ``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
@@ -43,7 +43,7 @@ from radiosity.errors import InputError
 
 PRESETS = {
     "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3,
-                  map_texel=0.05, link_tolerance=1e-3),
+                  map_texel=0.05, link_tolerance=3e-4),
     "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4,
                      map_texel=0.02, link_tolerance=1e-4),
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,

@@ -1,7 +1,7 @@
 """Every element's own rays: which elements are hidden, and each leaf's closure.
 
 Stratified cosine-weighted rays from stratified points on each element (the ray-cast rows'
-sampling, `radiosity.formfactors.raycast`) give, per element,
+sampling, compiled, with a counter-based random stream per element and ray) give, per element,
 - the fraction of its hemisphere that meets the back of an opaque surface, and
 - the fraction that lands on a surface's front (through clear panes with their Fresnel weights;
   at a mirror the whole weight lands, and the reflected branch goes on with the specular weight:
@@ -19,74 +19,152 @@ or destroying it: a closed room conserves power, and the furnace is exact.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 
 from radiosity import tolerances
 
-#: closure rays per element: at most settings.rays, at least CLOSURE_MIN_RAYS, else as many as
-#: CLOSURE_RAY_BUDGET rays over all elements allow
-CLOSURE_MIN_RAYS = 64
-CLOSURE_RAY_BUDGET = 1 << 24
+#: closure rays: every element casts FIRST_RAYS; one whose rays did not all land on a front face
+#: (it sees an opening, a back face, a pane or a mirror) casts settings.rays instead (as a row
+#: of the matrix path would), fewer where those would pass MORE_RAYS_BUDGET in all (at least
+#: MORE_RAYS_MIN), which its closure and hidden test then take
+FIRST_RAYS = 16
+MORE_RAYS_MIN = 64
+MORE_RAYS_BUDGET = 1 << 24
+#: an element whose first rays met back faces this often is hidden whatever more rays say
+CERTAINLY_HIDDEN = 0.9
 #: rays traced per batch
 BATCH_RAYS = 1 << 20
 #: a leaf's closure scale is clamped to [1 / CLOSURE_CLAMP, CLOSURE_CLAMP]
 CLOSURE_CLAMP = 3.0
 
 
-def closure_rays(n_elements: int, max_rays: int) -> int:
-    """Closure rays per element for a mesh of ``n_elements`` (see CLOSURE_RAY_BUDGET)."""
-    n = max(CLOSURE_MIN_RAYS, CLOSURE_RAY_BUDGET // max(n_elements, 1))
-    return int(min(max(n, 1), max(int(max_rays), CLOSURE_MIN_RAYS)))
+@njit(cache=True, nogil=True, inline="always")
+def _uniform(seed, e, k, c):  # pragma: no cover - compiled
+    """A uniform number in [0, 1) from (seed, element, ray, coordinate): splitmix64 of the key."""
+    z = np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(e) * np.uint64(0xBF58476D1CE4E5B9) \
+        + np.uint64(k) * np.uint64(0x94D049BB133111EB) + np.uint64(c + 1) * np.uint64(0x2545F4914F6CDD1D)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-def element_rays(mesh, engine, tri_patch, n_rays: int, *, spec=None, depth: int = 4,
+@njit(cache=True, parallel=True)
+def element_samples(elems, corners, quad, normals, n_rays, seed, offset, origins, dirs):  # pragma: no cover
+    """Stratified ray origins on each element and stratified cosine-weighted directions about its
+    normal (n_rays a square; the position strata permuted against the direction strata), origins
+    lifted ``offset`` along the normal: (len(elems) * n_rays, 3) each."""
+    side = int(math.sqrt(n_rays) + 0.5)
+    step = 1
+    for cand in (7, 11, 13, 5, 3):  # a stride coprime to n_rays permutes the strata
+        if n_rays % cand != 0:
+            step = cand
+            break
+    for a in prange(len(elems)):
+        e = elems[a]
+        nx, ny, nz = normals[e, 0], normals[e, 1], normals[e, 2]
+        # a frame about the normal: t perpendicular to n, b = n x t
+        if abs(nx) > 0.9:
+            tx, ty, tz = -nz, 0.0, nx
+        else:
+            tx, ty, tz = 0.0, -nz, ny
+        norm = math.sqrt(tx * tx + ty * ty + tz * tz)
+        tx, ty, tz = tx / norm, ty / norm, tz / norm
+        bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        ax_, ay_, az_ = corners[e, 0, 0], corners[e, 0, 1], corners[e, 0, 2]
+        ux, uy, uz = corners[e, 1, 0] - ax_, corners[e, 1, 1] - ay_, corners[e, 1, 2] - az_
+        if quad[e]:
+            vx, vy, vz = corners[e, 3, 0] - ax_, corners[e, 3, 1] - ay_, corners[e, 3, 2] - az_
+        else:
+            vx, vy, vz = corners[e, 2, 0] - corners[e, 1, 0], corners[e, 2, 1] - corners[e, 1, 1], \
+                corners[e, 2, 2] - corners[e, 1, 2]
+        for k in range(n_rays):
+            q = a * n_rays + k
+            u1 = ((k % side) + _uniform(seed, e, k, 0)) / side
+            u2 = ((k // side) + _uniform(seed, e, k, 1)) / side
+            pk = (k * step) % n_rays
+            s = ((pk % side) + _uniform(seed, e, k, 2)) / side
+            t = ((pk // side) + _uniform(seed, e, k, 3)) / side
+            if quad[e]:
+                px = ax_ + s * ux + t * vx
+                py = ay_ + s * uy + t * vy
+                pz = az_ + s * uz + t * vz
+            else:
+                r = math.sqrt(s)
+                px = ax_ + r * (ux + t * vx)
+                py = ay_ + r * (uy + t * vy)
+                pz = az_ + r * (uz + t * vz)
+            sr = math.sqrt(u1)
+            phi = 2.0 * math.pi * u2
+            lx, ly, lz = sr * math.cos(phi), sr * math.sin(phi), math.sqrt(max(1.0 - u1, 0.0))
+            origins[q, 0] = px + offset * nx
+            origins[q, 1] = py + offset * ny
+            origins[q, 2] = pz + offset * nz
+            dirs[q, 0] = lx * tx + ly * bx + lz * nx
+            dirs[q, 1] = lx * ty + ly * by + lz * ny
+            dirs[q, 2] = lx * tz + ly * bz + lz * nz
+
+
+def element_rays(mesh, engine, tri_patch, n_rays: int, *, elems=None, spec=None, depth: int = 4,
                  min_weight: float = 1e-3, seed: int = 0):
-    """(front (ne,), back (ne,)) fractions of each element's rays (see the module docstring).
+    """(front (k,), back (k,)) fractions of the rays of elements ``elems`` (default: all; see
+    the module docstring).
 
     engine : raytrace Intersector over ``mesh.patch_triangles()``, tri_patch its (nt,) patch ids;
     spec : SpecularPatches or None (mirrors and panes followed as ray trees to ``depth``).
     """
-    from radiosity.formfactors.raycast import SEED_BLOCK, _element_samples
-
-    ne = mesh.n_elements
+    elems = np.arange(mesh.n_elements, dtype=np.int64) if elems is None else np.asarray(elems, np.int64)
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
-    front = np.zeros(ne)
-    back = np.zeros(ne)
-    per = max(SEED_BLOCK, BATCH_RAYS // n_rays // SEED_BLOCK * SEED_BLOCK)
-    for start in range(0, ne, per):
-        elems = np.arange(start, min(start + per, ne), dtype=np.int64)
-        parts = [_element_samples(mesh, e, n_rays, np.random.default_rng([seed, int(e[0] // SEED_BLOCK)]))
-                 for e in np.split(elems, np.arange(SEED_BLOCK, len(elems), SEED_BLOCK))]
-        origins = np.concatenate([p[0] for p in parts])
-        dirs = np.concatenate([p[1] for p in parts])
-        origins += offset * np.repeat(mesh.elem_normal[elems], n_rays, axis=0)
-        k = len(elems)
+    c = mesh.elem_corners
+    quad = c[:, 3] >= 0
+    corners = mesh.vertices[np.where(quad[:, None], c, c[:, [0, 1, 2, 2]])]
+    front = np.zeros(len(elems))
+    back = np.zeros(len(elems))
+    per = max(1, BATCH_RAYS // n_rays)
+    for start in range(0, len(elems), per):
+        sel = elems[start:start + per]
+        k = len(sel)
+        origins = np.empty((k * n_rays, 3))
+        dirs = np.empty((k * n_rays, 3))
+        element_samples(sel, corners, quad, mesh.elem_normal, n_rays, seed, offset, origins, dirs)
+        out = slice(start, start + k)
         if spec is not None:
             from radiosity.transport.specular import trace_tree
 
             owner = np.repeat(np.arange(k), n_rays)
             rec, _, w, b = trace_tree(engine, tri_patch, mesh.patch_normal, spec, origins, dirs, owner,
                                       1.0 / n_rays, offset, depth, min_weight, deposit="radiance")
-            front[elems] = np.bincount(rec, weights=w, minlength=k)
-            back[elems] = np.bincount(b, minlength=k) / n_rays
+            front[out] = np.bincount(rec, weights=w, minlength=k)
+            back[out] = np.bincount(b, minlength=k) / n_rays
             continue
         hits = engine.intersect(origins, dirs)
-        on_back = (hits.hit & hits.backface).reshape(k, n_rays)
-        on_front = (hits.hit & ~hits.backface).reshape(k, n_rays)
-        front[elems] = on_front.mean(axis=1)
-        back[elems] = on_back.mean(axis=1)
+        front[out] = (hits.hit & ~hits.backface).reshape(k, n_rays).mean(axis=1)
+        back[out] = (hits.hit & hits.backface).reshape(k, n_rays).mean(axis=1)
     return front, back
 
 
-def hidden_and_closure(mesh, engine, tri_patch, n_rays: int, *, spec=None, depth: int = 4,
+def hidden_and_closure(mesh, engine, tri_patch, max_rays: int, *, spec=None, depth: int = 4,
                        min_weight: float = 1e-3):
-    """(hidden (ne,) bool, closure (ne,) float64, back (ne,) float64) of every element."""
+    """(hidden (ne,) bool, closure (ne,) float64, back (ne,) float64, rays cast) of every element
+    (FIRST_RAYS each, up to ``max_rays`` for those that need more, see MORE_RAYS_BUDGET)."""
     from radiosity.formfactors import hidden_and_row_scale
 
-    front, back = element_rays(mesh, engine, tri_patch, n_rays, spec=spec, depth=depth,
+    front, back = element_rays(mesh, engine, tri_patch, FIRST_RAYS, spec=spec, depth=depth,
                                min_weight=min_weight)
+    rays = FIRST_RAYS * mesh.n_elements
+    again = np.flatnonzero((np.abs(front - 1.0) > 1e-12) & (back < CERTAINLY_HIDDEN))
+    more = min(int(max_rays), max(MORE_RAYS_MIN, MORE_RAYS_BUDGET // max(len(again), 1)))
+    more = int(math.isqrt(more) ** 2)
+    if len(again) and more > FIRST_RAYS:
+        f2, b2 = element_rays(mesh, engine, tri_patch, more, elems=again, spec=spec, depth=depth,
+                              min_weight=min_weight, seed=1)
+        front[again], back[again] = f2, b2
+        rays += more * len(again)
     hidden, scale = hidden_and_row_scale(front, back, mesh)
-    return hidden, front * scale, back
+    return hidden, front * scale, back, rays
 
 
 def closure_scale(closure: np.ndarray, cut_sum: np.ndarray, visible: np.ndarray) -> np.ndarray:

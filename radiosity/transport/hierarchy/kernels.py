@@ -9,8 +9,9 @@ r's SAMPLES points x_i (each standing for 1/SAMPLES of r's area):
   (`radiosity.formfactors.lambert`; the polygon clipped to the half-space above x_i).
 - s larger: each of s's SAMPLES points y_j stands for a disc of a_j = A_s / SAMPLES, and
   F(x -> disc) = a_j cos_x cos_y / (pi d^2 + a_j) (the disc approximation, finite at d -> 0);
-  a cluster's cos_y a_j is its projected area toward x over SAMPLES, from its half-axis areas.
-- r a cluster: six factors, one per half-axis channel (the cos at x taken about e_k).
+  a cluster is one disc at its area-weighted centroid, of its projected area toward x (from
+  its half-axis areas).
+- r a cluster: six factors at its centroid, one per half-axis channel (the cos taken about e_k).
 
 Visibility is not in these factors: `radiosity.transport.hierarchy.visibility` multiplies it in.
 
@@ -33,7 +34,7 @@ import numpy as np
 from numba import njit, prange
 
 from radiosity.formfactors.lambert import contour_one
-from radiosity.transport.hierarchy.tree import CLUSTER, LEAF, SAMPLES
+from radiosity.transport.hierarchy.tree import CLUSTER, LEAF, PLANAR, SAMPLES
 
 DROP, FINAL, SPLIT_R, SPLIT_S = 0, 1, 2, 3
 #: two nodes closer than this times the sum of their bounding radii (centre to centre) are split
@@ -78,13 +79,20 @@ def _behind(lower, upper, node, px, py, pz, nx, ny, nz):  # pragma: no cover - c
 #: Gauss-Legendre abscissae and weights on [0, 1], 3 points
 _G3 = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
 _W3 = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+#: Dunavant's 6-point rule on a triangle (degree 4, positive weights): barycentric (l0, l1), weight
+_T6_A, _T6_B = 0.445948490915965, 0.091576213509771
+_T6 = ((1.0 - 2.0 * _T6_A, _T6_A, 0.223381589678011), (_T6_A, 1.0 - 2.0 * _T6_A, 0.223381589678011),
+       (_T6_A, _T6_A, 0.223381589678011), (1.0 - 2.0 * _T6_B, _T6_B, 0.109951743655322),
+       (_T6_B, 1.0 - 2.0 * _T6_B, 0.109951743655322), (_T6_B, _T6_B, 0.109951743655322))
 
 
 @njit(cache=True, nogil=True)
 def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points, corners, n_corners,
-                  outline, exact_src, per_src, w):  # pragma: no cover - compiled
+                  outline, exact_src, per_src, w, fine_src, first_child, n_child, centroid):  # pragma: no cover
     """F from the point p (unit normal n) to source s; adds w times each source sample point's
-    kernel to per_src (the disc estimate only)."""
+    kernel to per_src (the disc estimates only; ``fine_src``: over s's children's points). A
+    cluster is taken at its area-weighted centroid as a disc of its projected area toward p
+    (its sample points give per_src only)."""
     if exact_src:
         e = elem[s]
         poly = corners[e] if kind[s] == LEAF else outline[s]
@@ -94,8 +102,44 @@ def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, poi
         if facing <= 0.0:
             return 0.0
         return max(contour_one(px, py, pz, nx, ny, nz, poly, nv), 0.0)
+    if fine_src:
+        # a planar source of no simple shape, near: its children's sample points (4 x finer)
+        f = 0.0
+        for c in range(first_child[s], first_child[s] + n_child[s]):
+            a_c = area[c] / SAMPLES
+            for j in range(SAMPLES):
+                vx = points[c, j, 0] - px
+                vy = points[c, j, 1] - py
+                vz = points[c, j, 2] - pz
+                d2 = vx * vx + vy * vy + vz * vz
+                if d2 <= 0.0:
+                    continue
+                d = math.sqrt(d2)
+                wx, wy, wz = vx / d, vy / d, vz / d
+                cos_r = wx * nx + wy * ny + wz * nz
+                if cos_r <= 0.0:
+                    continue
+                cos_s = -(wx * normal[s, 0] + wy * normal[s, 1] + wz * normal[s, 2])
+                if cos_s <= 0.0:
+                    continue
+                k = cos_r * cos_s * a_c / (math.pi * d2 + a_c)
+                f += k
+                per_src[j] += w * k
+        return f
     a_j = area[s] / SAMPLES
     f = 0.0
+    if kind[s] == CLUSTER:
+        vx = centroid[s, 0] - px
+        vy = centroid[s, 1] - py
+        vz = centroid[s, 2] - pz
+        d2 = vx * vx + vy * vy + vz * vz
+        if d2 > 0.0:
+            d = math.sqrt(d2)
+            wx, wy, wz = vx / d, vy / d, vz / d
+            cos_r = wx * nx + wy * ny + wz * nz
+            if cos_r > 0.0:
+                proj = _projected(axes, s, -wx, -wy, -wz)
+                f = cos_r * proj / (math.pi * d2 + proj)
     for j in range(SAMPLES):
         vx = points[s, j, 0] - px
         vy = points[s, j, 1] - py
@@ -113,40 +157,60 @@ def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, poi
         else:
             proj = a_j * max(-(wx * normal[s, 0] + wy * normal[s, 1] + wz * normal[s, 2]), 0.0)
         k = cos_r * proj / (math.pi * d2 + a_j)
-        f += k
+        if kind[s] != CLUSTER:
+            f += k
         per_src[j] += w * k
     return f
 
 
 @njit(cache=True, nogil=True)
 def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners, outline, has_outline,
-                near, out, spread):  # pragma: no cover
+                first_child, n_child, centroid, near, out, spread):  # pragma: no cover
     """Unoccluded factors of link (r, s): out[0] for a leaf or planar receiver, out[0:6] for a
     cluster's six channels. Returns the power-weighted factor F_eff (r's received power per
     unit of B_s, divided by A_r); spread[0] the range of F_eff over r's quadrature points (how
     much it varies across the receiver), spread[1] over s's sample points (as if all of s shone
     like each of them: how it varies across the source; 0 for an exact factor).
 
-    The receiver's average: over its SAMPLES points, or, where the source's factor is exact, the
-    receiver is a parallelogram (a leaf, or a node with an outline) and the two are ``near``, a
-    3 x 3 Gauss rule on it (0.3 % at half the near-field distance, where 2 x 2 Gauss points are
-    off by 2 %)."""
+    The receiver's average: over its SAMPLES points, or, where the source's factor is exact and
+    the two are ``near``, a 3 x 3 Gauss rule on a parallelogram receiver (a leaf, or a node with
+    an outline; 0.3 % at half the near-field distance, where 2 x 2 Gauss points are off by 2 %)
+    or Dunavant's 6-point rule on a triangle leaf."""
     for k in range(6):
         out[k] = 0.0
     exact_src = kind[s] == LEAF or has_outline[s]
+    fine_src = near and kind[s] == PLANAR and not exact_src
     per_src = np.zeros(SAMPLES)
     lo_r, hi_r = np.inf, -np.inf
     if kind[r] != CLUSTER:
         nx, ny, nz = normal[r, 0], normal[r, 1], normal[r, 2]
         rule = False
+        tri_rule = False
         if near and exact_src:
             if kind[r] == LEAF and n_corners[elem[r]] == 4:
                 poly = corners[elem[r]]
                 rule = True
-            elif kind[r] != LEAF and has_outline[r]:
+            elif kind[r] == LEAF:
+                poly = corners[elem[r]]
+                tri_rule = True
+            elif has_outline[r]:
                 poly = outline[r]
                 rule = True
-        if rule:
+        if tri_rule:
+            total = 0.0
+            for q in range(6):
+                l0, l1, wq = _T6[q]
+                l2 = 1.0 - l0 - l1
+                px = l0 * poly[0, 0] + l1 * poly[1, 0] + l2 * poly[2, 0]
+                py = l0 * poly[0, 1] + l1 * poly[1, 1] + l2 * poly[2, 1]
+                pz = l0 * poly[0, 2] + l1 * poly[1, 2] + l2 * poly[2, 2]
+                f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points,
+                                  corners, n_corners, outline, exact_src, per_src, 0.0, fine_src, first_child, n_child, centroid)
+                total += wq * f
+                lo_r = min(lo_r, f)
+                hi_r = max(hi_r, f)
+            out[0] = min(total, 1.0)
+        elif rule:
             ax, ay, az = poly[0, 0], poly[0, 1], poly[0, 2]
             ux, uy, uz = poly[1, 0] - ax, poly[1, 1] - ay, poly[1, 2] - az
             vx, vy, vz = poly[3, 0] - ax, poly[3, 1] - ay, poly[3, 2] - az
@@ -157,7 +221,7 @@ def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners
                     py = ay + _G3[a] * uy + _G3[b] * vy
                     pz = az + _G3[a] * uz + _G3[b] * vz
                     f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points,
-                                      corners, n_corners, outline, exact_src, per_src, 0.0)
+                                      corners, n_corners, outline, exact_src, per_src, 0.0, fine_src, first_child, n_child, centroid)
                     total += _W3[a] * _W3[b] * f
                     lo_r = min(lo_r, f)
                     hi_r = max(hi_r, f)
@@ -167,23 +231,29 @@ def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners
             for i in range(SAMPLES):
                 f = _point_factor(points[r, i, 0], points[r, i, 1], points[r, i, 2], nx, ny, nz, s, kind,
                                   elem, area, normal, axes, points, corners, n_corners, outline, exact_src,
-                                  per_src, 1.0)
+                                  per_src, 1.0, fine_src, first_child, n_child, centroid)
                 total += f / SAMPLES
                 lo_r = min(lo_r, f)
                 hi_r = max(hi_r, f)
             out[0] = min(total, 1.0)
         f_eff = out[0]
     else:
+        # a receiving cluster: each channel at its centroid; the range over its sample points
+        for ch in range(6):
+            ex = _axis(ch)
+            out[ch] = _point_factor(centroid[r, 0], centroid[r, 1], centroid[r, 2], ex[0], ex[1], ex[2], s,
+                                    kind, elem, area, normal, axes, points, corners, n_corners, outline,
+                                    exact_src, per_src, axes[r, ch] / area[r], False, first_child, n_child,
+                                    centroid)
+        dummy = np.zeros(SAMPLES)
         for i in range(SAMPLES):
             f_point = 0.0
             for ch in range(6):
-                w_ch = axes[r, ch] / area[r]
                 ex = _axis(ch)
                 f = _point_factor(points[r, i, 0], points[r, i, 1], points[r, i, 2], ex[0], ex[1], ex[2], s,
                                   kind, elem, area, normal, axes, points, corners, n_corners, outline,
-                                  exact_src, per_src, w_ch)
-                out[ch] += f / SAMPLES
-                f_point += w_ch * f
+                                  exact_src, dummy, 0.0, False, first_child, n_child, centroid)
+                f_point += axes[r, ch] / area[r] * f
             lo_r = min(lo_r, f_point)
             hi_r = max(hi_r, f_point)
         f_eff = 0.0
@@ -200,7 +270,8 @@ def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners
         for j in range(SAMPLES):
             f = _point_factor(points[s, j, 0], points[s, j, 1], points[s, j, 2], normal[s, 0], normal[s, 1],
                               normal[s, 2], r, kind, elem, area, normal, axes, points, corners, n_corners,
-                              outline, exact_rec, dummy, 0.0)
+                              outline, exact_rec, dummy, 0.0, near and kind[r] == PLANAR and not exact_rec,
+                              first_child, n_child, centroid)
             lo_s = min(lo_s, f)
             hi_s = max(hi_s, f)
         spread[1] = (hi_s - lo_s) * area[s] / area[r]  # in units of F_rs (reciprocity)
@@ -226,8 +297,8 @@ def _split_side(r, s, kind, area):  # pragma: no cover - compiled
 
 @njit(cache=True, parallel=True)
 def classify(rs, ss, kind, lo, hi, polygon, elem, area, normal, axes, lower, upper, centre, radius,
-             points, corners, n_corners, outline, has_outline, b_oracle, eps, out_f, out_err,
-             out_status):  # pragma: no cover
+             points, corners, n_corners, outline, has_outline, first_child, n_child, centroid, b_oracle,
+             eps, out_f, out_err, out_status):  # pragma: no cover
     """Factors (m, 6), oracle power (m,) and status (m,) of candidate links (rs[i], ss[i])
     (see the module docstring); b_oracle (n,) the luminous radiosity each source node is
     judged by, eps the power threshold (lm)."""
@@ -269,8 +340,18 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, normal, axes, lower, upp
                 continue
         spread = np.zeros(2)
         near = d2 < (FINE_RULE * (radius[r] + radius[s])) ** 2
+        if near and planar_r and kind[r] != LEAF and not has_outline[r]:
+            # no fine rule for a receiver of no simple shape: resolve it while it is this near
+            out_status[t] = SPLIT_R
+            continue
+        if near and planar_s and kind[s] != LEAF and not has_outline[s]:
+            # nor an exact factor to such a source
+            out_status[t] = SPLIT_S
+            continue
+        # between FINE_RULE and twice that, such a source is taken at its children's points
+        near = d2 < (2.0 * FINE_RULE * (radius[r] + radius[s])) ** 2 if not (kind[s] == LEAF or has_outline[s]) else near
         f_eff = link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners, outline,
-                            has_outline, near, out_f[t], spread)
+                            has_outline, first_child, n_child, centroid, near, out_f[t], spread)
         if f_eff <= 0.0:
             out_status[t] = DROP
             continue

@@ -132,7 +132,8 @@ class Refiner:
         if factor is None:
             K.classify(r, s, t.kind, t.lo, t.hi, t.polygon, t.elem, t.area, t.normal, t.axes,
                        t.lower, t.upper, t.centre, t.radius, t.points, t.corners, t.n_corners,
-                       t.outline, t.has_outline, b_oracle, eps, f, err, status)
+                       t.outline, t.has_outline, t.first_child, t.n_child, t.centroid, b_oracle, eps, f, err,
+                       status)
         else:
             factor(r, s, b_oracle, eps, f, err, status)
         self.stats["classify_seconds"] += time.perf_counter() - t0

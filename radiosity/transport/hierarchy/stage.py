@@ -38,22 +38,20 @@ class LeafRays:
 
 
 def leaf_rays(mesh, settings, spec=None, *, threads: int | None = None) -> LeafRays:
-    """The hidden elements and closures of ``mesh``: settings.rays bounds the rays per element
-    (`closure.closure_rays`); spec : SpecularPatches or None (mirrors and panes as ray trees)."""
-    from radiosity.transport.hierarchy.closure import closure_rays, hidden_and_closure
+    """The hidden elements and closures of ``mesh`` (`closure.hidden_and_closure`, settings.rays
+    sizing the second rays); spec : SpecularPatches or None (mirrors and panes as ray trees)."""
+    from radiosity.transport.hierarchy.closure import FIRST_RAYS, hidden_and_closure
     from raytrace.intersect import Intersector
 
     start = time.perf_counter()
     triangles, tri_patch = mesh.patch_triangles()
     engine = Intersector(triangles, threads=threads)
-    n_rays = closure_rays(mesh.n_elements, settings.rays)
     spec = spec if spec is not None and spec.any else None
-    hidden, closure, back = hidden_and_closure(mesh, engine, tri_patch, n_rays, spec=spec,
-                                               depth=settings.specular_depth,
-                                               min_weight=settings.specular_threshold)
-    stats = {"method": "hierarchical links", "closure_rays_per_element": n_rays,
-             "rays": int(n_rays * mesh.n_elements), "seconds": time.perf_counter() - start,
-             "workers": engine.threads}
+    hidden, closure, back, rays = hidden_and_closure(mesh, engine, tri_patch, settings.rays, spec=spec,
+                                                     depth=settings.specular_depth,
+                                                     min_weight=settings.specular_threshold)
+    stats = {"method": "hierarchical links", "closure_rays_first": FIRST_RAYS, "rays": int(rays),
+             "seconds": time.perf_counter() - start, "workers": engine.threads}
     return LeafRays(hidden=hidden, closure=closure, back_fraction=back, engine=engine, tri_patch=tri_patch,
                     renderer=f"Embree (embreex), {engine.threads} threads", stats=stats)
 

@@ -4,7 +4,10 @@ Leaves are the mesh's visible elements (what solution.vtp holds). Each polygon's
 grouped by a 4-way k-d split (halve along the longer extent of their centroids, then halve each
 half the same way: a quadtree on a gridded polygon); the polygons' roots are grouped the same way
 by their centroids into a cluster hierarchy (a bounding-volume hierarchy; Smits, Arvo and
-Greenberg 1994, Sillion 1995) whose root, node 0, holds the whole scene.
+Greenberg 1994, Sillion 1995) whose root, node 0, holds the whole scene; the polygons are split
+where the surface-area heuristic of their bounding boxes is lowest (a distant group of surfaces
+stays in one cluster), the elements of a polygon at the middle (rows and columns of a grid whole,
+so its blocks are parallelograms).
 
 Kinds: LEAF (one element), PLANAR (several elements of one polygon: one plane, one normal, one
 material) and CLUSTER (several polygons). Nodes are numbered breadth-first, so a parent's
@@ -49,7 +52,7 @@ class Tree:
     axes : (n, 6) float64 m2, area per half-axis (see the module docstring); coef : (n, 6) the
         half-axis weights of a leaf's or planar node's normal (0 for clusters)
     lower, upper : (n, 3) float64 m, bounding box of the node's element vertices;
-        centre (n, 3), radius (n,) its bounding sphere
+        centre (n, 3), radius (n,) its bounding sphere; centroid (n, 3) m, area-weighted
     points, point_normal : (n, SAMPLES, 3) sample points on the node's elements (m) and their
         unit normals: a leaf's quadrature points (`leaf_points`), a larger node's the 2 x 2
         Gauss points of its outline where it has one, else its leaves' centroids at the area
@@ -80,6 +83,7 @@ class Tree:
     upper: np.ndarray
     centre: np.ndarray
     radius: np.ndarray
+    centroid: np.ndarray
     points: np.ndarray
     point_normal: np.ndarray
     leaf_elem: np.ndarray
@@ -158,11 +162,61 @@ def _halve(pts, perm, s0, s1):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _kd4(pts, perm, lo, hi, first_child, n_child, parent, queue, n_nodes):  # pragma: no cover
-    """Split the nodes of ``queue`` (and their new children, breadth-first) into up to four
-    children each: the items ``perm[lo:hi]`` halved along the longer extent of their points
-    ``pts``, then each half halved again; a node of one item is a leaf. Appends the children
-    after ``n_nodes``; returns the new node count."""
+def _halve_sah(pts, box_lo, box_hi, perm, s0, s1):  # pragma: no cover - compiled
+    """Sort the items ``perm[s0:s1]`` along the longer extent of their points and split where the
+    surface-area heuristic is lowest: k x area(box of the first k items' boxes) + (m - k) x
+    area(box of the rest), so a distant group of polygons lands in one cluster."""
+    ext = np.zeros(3)
+    for k in range(3):
+        mn, mx = np.inf, -np.inf
+        for t in range(s0, s1):
+            v = pts[perm[t], k]
+            mn = min(mn, v)
+            mx = max(mx, v)
+        ext[k] = mx - mn
+    ax = int(np.argmax(ext))
+    m = s1 - s0
+    if ext[ax] <= 0.0:
+        return s0 + m // 2
+    keys = np.empty(m)
+    for t in range(s0, s1):
+        keys[t - s0] = pts[perm[t], ax]
+    order = np.argsort(keys, kind="mergesort")
+    seg = perm[s0:s1].copy()
+    for t in range(m):
+        perm[s0 + t] = seg[order[t]]
+    left = np.empty(m)  # surface area of the box of items [0, k]
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for t in range(m):
+        i = perm[s0 + t]
+        for k in range(3):
+            lo[k] = min(lo[k], box_lo[i, k])
+            hi[k] = max(hi[k], box_hi[i, k])
+        dx, dy, dz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
+        left[t] = dx * dy + dy * dz + dz * dx
+    lo[:] = np.inf
+    hi[:] = -np.inf
+    best, best_k = np.inf, m // 2
+    for t in range(m - 1, 0, -1):
+        i = perm[s0 + t]
+        for k in range(3):
+            lo[k] = min(lo[k], box_lo[i, k])
+            hi[k] = max(hi[k], box_hi[i, k])
+        dx, dy, dz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
+        cost = t * left[t - 1] + (m - t) * (dx * dy + dy * dz + dz * dx)
+        if cost < best:
+            best, best_k = cost, t
+    return s0 + best_k
+
+
+@njit(cache=True)
+def _kd4(pts, perm, lo, hi, first_child, n_child, parent, queue, n_nodes, box_lo, box_hi, sah):  # pragma: no cover
+    """Split the nodes of ``queue`` (and their new children, breadth-first): the items
+    ``perm[lo:hi]`` halved along the longer extent of their points ``pts``, then, for a
+    polygon's elements, each half halved again (up to four children: a quadtree on a grid); with
+    ``sah`` (the polygons) into the two halves of `_halve_sah`. A node of one item is a leaf.
+    Appends the children after ``n_nodes``; returns the new node count."""
     pending = [q for q in queue]
     head = 0
     ranges = np.empty((4, 2), np.int64)
@@ -172,14 +226,14 @@ def _kd4(pts, perm, lo, hi, first_child, n_child, parent, queue, n_nodes):  # pr
         a, b = lo[node], hi[node]
         if b - a < 2:
             continue
-        mid = _halve(pts, perm, a, b)
+        mid = _halve_sah(pts, box_lo, box_hi, perm, a, b) if sah else _halve(pts, perm, a, b)
         count = 0
         for s0, s1 in ((a, mid), (mid, b)):
-            if s1 - s0 < 2:
+            if s1 - s0 < 2 or sah:  # the cluster BVH is binary: every group keeps its own node
                 ranges[count, 0], ranges[count, 1] = s0, s1
                 count += 1
             else:
-                m2 = _halve(pts, perm, s0, s1)
+                m2 = _halve_sah(pts, box_lo, box_hi, perm, s0, s1) if sah else _halve(pts, perm, s0, s1)
                 ranges[count, 0], ranges[count, 1] = s0, m2
                 ranges[count + 1, 0], ranges[count + 1, 1] = m2, s1
                 count += 2
@@ -355,9 +409,13 @@ def build_tree(mesh, visible: np.ndarray) -> Tree:
     poly_area = np.add.reduceat(a, starts)
     poly_centre = np.add.reduceat(c * a[:, None], starts) / poly_area[:, None]
     poly_perm = np.arange(n_poly, dtype=np.int64)
+    ec = mesh.vertices[np.where((mesh.elem_corners[by_poly, 3] >= 0)[:, None], mesh.elem_corners[by_poly],
+                                mesh.elem_corners[by_poly][:, [0, 1, 2, 2]])]
+    poly_lo = np.minimum.reduceat(ec.min(axis=1), starts)
+    poly_hi = np.maximum.reduceat(ec.max(axis=1), starts)
     lo[0], hi[0] = 0, n_poly
     n_nodes = _kd4(poly_centre, poly_perm, lo, hi, first_child, n_child, parent,
-                   np.zeros(1, np.int64), 1)
+                   np.zeros(1, np.int64), 1, poly_lo, poly_hi, True)
     n_cluster_stage = n_nodes
     # the leaf order: the polygons' blocks in BVH order
     block_start = starts[poly_perm]
@@ -369,7 +427,8 @@ def build_tree(mesh, visible: np.ndarray) -> Tree:
     is_poly_root[:n_nodes] = first_child[:n_nodes] < 0
     # stage 2: a quadtree over each polygon's elements
     roots = np.flatnonzero(is_poly_root[:n_nodes])
-    n_nodes = _kd4(mesh.elem_centroid, leaf_elem, lo, hi, first_child, n_child, parent, roots, n_nodes)
+    n_nodes = _kd4(mesh.elem_centroid, leaf_elem, lo, hi, first_child, n_child, parent, roots, n_nodes,
+                   np.zeros((1, 3)), np.zeros((1, 3)), False)
     sl = slice(0, n_nodes)
     lo, hi, first_child, n_child, parent = lo[sl], hi[sl], first_child[sl], n_child[sl], parent[sl]
     leaf = first_child < 0
@@ -429,7 +488,7 @@ def build_tree(mesh, visible: np.ndarray) -> Tree:
     slot = np.concatenate([[0], np.cumsum(width)[:-1]]).astype(np.int64)
     return Tree(kind=kind, lo=lo, hi=hi, first_child=first_child, n_child=n_child, parent=parent,
                 polygon=polygon.astype(np.int64), elem=elem.astype(np.int64), area=area, normal=normal,
-                axes=axes, coef=coef, lower=lower, upper=upper, centre=centre, radius=radius,
+                axes=axes, coef=coef, lower=lower, upper=upper, centre=centre, radius=radius, centroid=centroid,
                 points=points, point_normal=point_normal, leaf_elem=leaf_elem, elem_node=elem_node,
                 slot=slot, n_slots=int(width.sum()), corners=corners, n_corners=n_corners,
                 outline=outline, has_outline=has_outline)
