@@ -149,6 +149,7 @@ box = { min = [0, 0, 0], max = [10, 10, 3] }
 material = "w"
 [solve]
 preset = "draft"
+transport = "matrix"                 # the matrix path's guard (auto would take the hierarchy)
 max_patch_area = %s
 """
 ROOM_10_AREA = 2 * (100 + 30 + 30)  # m2

@@ -13,10 +13,10 @@ The bound on links per element is above what the benchmarks measured (benchmarks
 at most about 12 on the sample rooms and the office floor at any size); the solve also stops
 refining at the links the budget holds (`max_links`), recorded as ``capped``.
 
-`choose_transport` resolves ``[solve] transport = "auto"``: the matrix below
-AUTO_HIERARCHY_ELEMENTS elements (where it was faster, benchmarks/scale.py), or where the
-hierarchy cannot carry the scene's specular paths; the hierarchy above, and wherever the matrix
-would not fit in memory but the hierarchy would.
+`choose_transport` resolves ``[solve] transport = "auto"``: the matrix up to
+AUTO_HIERARCHY_ELEMENTS elements (where it was faster, benchmarks/scale.py) where its form
+factors fit, the hierarchy above and wherever they would not (its own guard refuses what it
+cannot hold, naming its own bytes).
 """
 
 from __future__ import annotations
@@ -105,22 +105,17 @@ def max_links(scene, settings, *, memory: int | None = None) -> int:
 
 
 def choose_transport(scene, settings, *, memory: int | None = None) -> str:
-    """"matrix" or "hierarchical" for settings.transport (see the module docstring)."""
+    """"matrix" or "hierarchical" for settings.transport (see the module docstring): ``auto``
+    takes the matrix for a scene of at most AUTO_HIERARCHY_ELEMENTS estimated elements whose
+    form factors fit, the hierarchy otherwise (whose own guard then refuses what it cannot hold)."""
     if settings.transport != "auto":
         return settings.transport
     from radiosity.scene.settings import AUTO_HIERARCHY_ELEMENTS
 
-    est = estimate(scene, settings)
-    if getattr(settings, "subdivision_threshold", 0) > 0 and est.elements <= AUTO_HIERARCHY_ELEMENTS:
-        return "matrix"
-    if est.elements > AUTO_HIERARCHY_ELEMENTS:
+    if estimate(scene, settings).elements > AUTO_HIERARCHY_ELEMENTS:
         return "hierarchical"
     try:
         budget.check_budget(scene, settings, memory=memory)
     except InputError:
-        try:
-            check_hierarchy_budget(scene, settings, memory=memory)
-        except InputError:
-            return "matrix"  # neither fits: the matrix's refusal names the patch size that would
         return "hierarchical"
     return "matrix"
