@@ -90,7 +90,8 @@ def _refined_factor(mesh, tree, receivers, sources, link_tolerance):
     rs = np.repeat(receivers, len(sources))
     ss = np.tile(sources, len(receivers))
     area = tree.area[receivers].sum()
-    refiner.refine(rs, ss, np.ones(tree.n_nodes), link_tolerance * area)
+    uniform = np.stack([np.ones(tree.n_nodes), np.zeros(tree.n_nodes)], axis=1)  # B = 1, no range
+    refiner.refine(rs, ss, uniform, link_tolerance * area)
     store = links.store(-1, 1)
     return float((tree.area[store.recv] * store.ff[:, 0] * store.visibility).sum() / area), len(links)
 
@@ -134,9 +135,9 @@ def test_coarse_link_needed_the_refinement(tmp_path):
     a = [n for n in roots if tree.centre[n, 2] < 0.1][0]
     b = [n for n in roots if tree.centre[n, 2] > 0.1][0]
     out, spread = np.zeros(6), np.zeros(2)
-    coarse = K.link_factor(a, b, tree.kind, tree.elem, tree.area, tree.normal, tree.axes, tree.points,
-                           tree.corners, tree.n_corners, tree.outline, tree.has_outline, tree.first_child,
-                           tree.n_child, tree.centroid, False, out, spread)
+    g = K.geometry(tree)
+    coarse = K.link_factor(a, b, tree.kind, tree.elem, tree.area, tree.n_corners, tree.has_outline,
+                           tree.first_child, tree.n_child, g, g, False, out, spread)
     exact = parallel_rectangles(1.0, 1.0, 0.25)
     assert abs(coarse / exact - 1) > 10 * HOWELL_REFINED, coarse
     f, _ = _refined_factor(mesh, tree, [a], [b], 1e-3)
@@ -225,8 +226,9 @@ def test_distant_cluster_link_matches_its_members(tmp_path):
     cube = cand[0]
     rec = [n for n in _polygon_roots(tree) if mesh.elem_surface[tree.leaf_elem[tree.lo[n]]] == 0][0]
     out, spread = np.zeros(6), np.zeros(2)
-    args = (tree.kind, tree.elem, tree.area, tree.normal, tree.axes, tree.points, tree.corners, tree.n_corners,
-            tree.outline, tree.has_outline, tree.first_child, tree.n_child, tree.centroid, False, out, spread)
+    g = K.geometry(tree)
+    args = (tree.kind, tree.elem, tree.area, tree.n_corners, tree.has_outline, tree.first_child, tree.n_child,
+            g, g, False, out, spread)
     f = K.link_factor(rec, cube, *args)
     members = sum(polygon_to_polygon(square, face) for face in faces)
     assert f == pytest.approx(members, rel=CLUSTER_TOLERANCE)
@@ -455,3 +457,56 @@ def test_summary_records_the_transport_of_either_method(tmp_path):
                                                         if method == "hierarchical" else
                                                         tr["links"] / summary["counts"]["elements"])
         assert summary["settings"]["transport"] == method
+
+
+def _mirror_furnace():
+    text = """
+[materials.wall]
+reflectance = 0.5
+emittance = 1.0
+[materials.mirror]
+reflectance = 0.1
+specular = 0.4
+emittance = 1.0
+"""
+    polys = {
+        "floor": "[[0, 0, 0], [3, 0, 0], [3, 2, 0], [0, 2, 0]]",
+        "ceiling": "[[0, 0, 2.5], [0, 2, 2.5], [3, 2, 2.5], [3, 0, 2.5]]",
+        "wall y=0": "[[0, 0, 0], [0, 0, 2.5], [3, 0, 2.5], [3, 0, 0]]",
+        "wall y=2": "[[0, 2, 0], [3, 2, 0], [3, 2, 2.5], [0, 2, 2.5]]",
+        "wall x=3": "[[3, 0, 0], [3, 0, 2.5], [3, 2, 2.5], [3, 2, 0]]",
+        "wall x=0 below": "[[0, 0, 0], [0, 2, 0], [0, 2, 0.5], [0, 0, 0.5]]",
+        "wall x=0 above": "[[0, 0, 2.0], [0, 2, 2.0], [0, 2, 2.5], [0, 0, 2.5]]",
+        "wall x=0 left": "[[0, 0, 0.5], [0, 0.25, 0.5], [0, 0.25, 2.0], [0, 0, 2.0]]",
+        "wall x=0 right": "[[0, 1.75, 0.5], [0, 2, 0.5], [0, 2, 2.0], [0, 1.75, 2.0]]",
+    }
+    for name, poly in polys.items():
+        text += f'[[surfaces]]\nname = "{name}"\nmaterial = "wall"\npolygon = {poly}\n'
+    text += ('[[surfaces]]\nname = "mirror"\nmaterial = "mirror"\n'
+             'polygon = [[0, 0.25, 0.5], [0, 1.75, 0.5], [0, 1.75, 2.0], [0, 0.25, 2.0]]\n'
+             '[solve]\npreset = "draft"\nlink_tolerance = 1e-4\n')
+    return text
+
+
+#: the furnace with a mirror, per element (measured 0.7 % at most; single-bounce links by way of
+#: the mirror, the rest balanced)
+MIRROR_FURNACE_TOLERANCE = 0.01
+
+
+def test_furnace_with_a_mirror_sees_itself_in_it(tmp_path):
+    """A closed room whose walls reflect rho = 0.5 and emit E, one wall holding a mirror flush in
+    it (diffuse 0.1 + specular 0.4 = rho, emitting E): the mirror shows a uniform scene, so every
+    diffuse element keeps B = E / (1 - rho) and the mirror's diffuse part is (1 - s) E / (1 - rho);
+    the links by way of the mirror carry what it reflects (without them the walls facing it would
+    miss s F of their light)."""
+    scene = _scene(tmp_path, _mirror_furnace())
+    sol = solve_scene(scene, scene_settings(scene, transport="hierarchical"), workers=1, use_cache=False)
+    mirror = sol.surface_id == len(scene.surfaces) - 1
+    vis = ~sol.hidden
+    B = sol.radiosity[:, 0]
+    assert np.abs(B[vis & ~mirror] / 2.0 - 1).max() < MIRROR_FURNACE_TOLERANCE
+    assert np.abs(B[vis & mirror] / 1.2 - 1).max() < MIRROR_FURNACE_TOLERANCE
+    spec = sol.summary["transport"]["specular"]
+    assert spec["reflectors"][0]["kind"] == "mirror" and spec["reflectors"][0]["links"] > 0
+    e = sol.summary["energy"]
+    assert abs(e["relative_residual"]) < 0.005, e

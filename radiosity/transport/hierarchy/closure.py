@@ -26,10 +26,10 @@ from numba import njit, prange
 
 from radiosity import tolerances
 
-#: closure rays: every element casts FIRST_RAYS; one whose rays did not all land on a front face
-#: (it sees an opening, a back face, a pane or a mirror) casts settings.rays instead (as a row
-#: of the matrix path would), fewer where those would pass MORE_RAYS_BUDGET in all (at least
-#: MORE_RAYS_MIN), which its closure and hidden test then take
+#: closure rays: every element casts FIRST_RAYS; the elements of a polygon where any rays did not
+#: all land on a front face (it sees an opening, a back face, a pane or a mirror) cast
+#: settings.rays instead (as a row of the matrix path would), fewer where those would pass
+#: MORE_RAYS_BUDGET in all (at least MORE_RAYS_MIN), which their closure and hidden test take
 FIRST_RAYS = 16
 MORE_RAYS_MIN = 64
 MORE_RAYS_BUDGET = 1 << 24
@@ -155,7 +155,13 @@ def hidden_and_closure(mesh, engine, tri_patch, max_rays: int, *, spec=None, dep
     front, back = element_rays(mesh, engine, tri_patch, FIRST_RAYS, spec=spec, depth=depth,
                                min_weight=min_weight)
     rays = FIRST_RAYS * mesh.n_elements
-    again = np.flatnonzero((np.abs(front - 1.0) > 1e-12) & (back < CERTAINLY_HIDDEN))
+    # the polygons where any element's rays did not all land on a front face cast more rays from
+    # every element (deciding element by element would keep the 16 rays' 1 where they happened to
+    # miss an opening: a bias of about 1 % in an open box)
+    poly = mesh.patch_polygon[mesh.elem_patch]
+    open_poly = np.zeros(int(poly.max()) + 1, bool)
+    open_poly[poly[(np.abs(front - 1.0) > 1e-12) & (back < CERTAINLY_HIDDEN)]] = True
+    again = np.flatnonzero(open_poly[poly] & (back < CERTAINLY_HIDDEN))
     more = min(int(max_rays), max(MORE_RAYS_MIN, MORE_RAYS_BUDGET // max(len(again), 1)))
     more = int(math.isqrt(more) ** 2)
     if len(again) and more > FIRST_RAYS:

@@ -15,6 +15,11 @@ r's SAMPLES points x_i (each standing for 1/SAMPLES of r's area):
 
 Visibility is not in these factors: `radiosity.transport.hierarchy.visibility` multiplies it in.
 
+The receiver's geometry and the source's come as two tuples (`geometry`): the same tree's for
+straight links, the tree's mirror image in a reflector's plane for the source of a link by way
+of that mirror or pane (`radiosity.transport.hierarchy.specular`): the receiver sees the
+source's image through the reflector's aperture.
+
 Classification of a candidate link (`classify`):
 - DROP: nothing flows (coplanar nodes of one polygon; one node wholly behind the other's plane;
   a factor of 0);
@@ -24,6 +29,12 @@ Classification of a candidate link (`classify`):
   oracle's transported power B_s F_rs A_r exceeds the threshold (Hanrahan, Salzman and Aupperle
   1991); the larger node (by area) is split, a leaf never;
 - FINAL: a link to keep (its visibility still to be cast).
+
+The oracle, with b_s the largest radiosity among the source's leaves: b_s A_r times the largest
+of the range of the factor over the receiver's sample points (refine the receiver where it
+varies across it: its leaves inherit the average), the range over the source's points (its parts
+send unequally: refine it; a bright spot in it would send with the average), and BF_SHARE F
+(Hanrahan's BF, scaled).
 """
 
 from __future__ import annotations
@@ -40,8 +51,14 @@ DROP, FINAL, SPLIT_R, SPLIT_S = 0, 1, 2, 3
 #: two nodes closer than this times the sum of their bounding radii (centre to centre) are split
 #: until one side is a leaf: the sample estimate is for separated nodes
 NEAR_FIELD = 1.5
+#: a cluster is one disc at its centroid: it stands for its members only this far (times the sum
+#: of the radii; its error is about (radius / distance)^2)
+CLUSTER_FAR_FIELD = 3.0
 #: below this times the sum of the bounding radii the receiver's average takes a 3 x 3 Gauss rule
 FINE_RULE = 3.0
+#: a planar node of no simple shape (no outline: triangles, conforming meshes) is split below
+#: this times the sum of the radii (it has neither the fine rule nor an exact factor)
+ROUGH_NEAR_FIELD = 2.0
 #: the oracle: a link's error is the largest of the power it carries times the range of its
 #: factor over the receiver's sample points, over the source's, and BF_SHARE times the factor
 #: itself (Hanrahan's BF oracle, scaled)
@@ -54,6 +71,13 @@ def _axis(k):  # pragma: no cover - compiled
     v = np.zeros(3)
     v[k // 2] = 1.0 if k % 2 == 0 else -1.0
     return v
+
+
+def geometry(tree):
+    """The tuple of per-node geometry the kernels read (normal, axes, points, corners, outline,
+    centroid, lower, upper, centre, point_normal), as the tree holds it."""
+    return (tree.normal, tree.axes, tree.points, tree.corners, tree.outline, tree.centroid, tree.lower,
+            tree.upper, tree.centre, tree.point_normal)
 
 
 @njit(cache=True, nogil=True)
@@ -87,12 +111,13 @@ _T6 = ((1.0 - 2.0 * _T6_A, _T6_A, 0.223381589678011), (_T6_A, 1.0 - 2.0 * _T6_A,
 
 
 @njit(cache=True, nogil=True)
-def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points, corners, n_corners,
-                  outline, exact_src, per_src, w, fine_src, first_child, n_child, centroid):  # pragma: no cover
-    """F from the point p (unit normal n) to source s; adds w times each source sample point's
-    kernel to per_src (the disc estimates only; ``fine_src``: over s's children's points). A
-    cluster is taken at its area-weighted centroid as a disc of its projected area toward p
-    (its sample points give per_src only)."""
+def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, n_corners, first_child, n_child, G,
+                  exact_src, fine_src, per_src, w):  # pragma: no cover - compiled
+    """F from the point p (unit normal n) to source s (geometry G); adds w times each source
+    sample point's kernel to per_src (the disc estimates only; ``fine_src``: over s's children's
+    points). A cluster is taken at its area-weighted centroid as a disc of its projected area
+    toward p (its sample points give per_src only)."""
+    normal, axes, points, corners, outline, centroid = G[0], G[1], G[2], G[3], G[4], G[5]
     if exact_src:
         e = elem[s]
         poly = corners[e] if kind[s] == LEAF else outline[s]
@@ -102,9 +127,9 @@ def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, poi
         if facing <= 0.0:
             return 0.0
         return max(contour_one(px, py, pz, nx, ny, nz, poly, nv), 0.0)
+    f = 0.0
     if fine_src:
         # a planar source of no simple shape, near: its children's sample points (4 x finer)
-        f = 0.0
         for c in range(first_child[s], first_child[s] + n_child[s]):
             a_c = area[c] / SAMPLES
             for j in range(SAMPLES):
@@ -127,7 +152,6 @@ def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, poi
                 per_src[j] += w * k
         return f
     a_j = area[s] / SAMPLES
-    f = 0.0
     if kind[s] == CLUSTER:
         vx = centroid[s, 0] - px
         vy = centroid[s, 1] - py
@@ -164,95 +188,89 @@ def _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, poi
 
 
 @njit(cache=True, nogil=True)
-def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners, outline, has_outline,
-                first_child, n_child, centroid, near, out, spread):  # pragma: no cover
-    """Unoccluded factors of link (r, s): out[0] for a leaf or planar receiver, out[0:6] for a
-    cluster's six channels. Returns the power-weighted factor F_eff (r's received power per
-    unit of B_s, divided by A_r); spread[0] the range of F_eff over r's quadrature points (how
-    much it varies across the receiver), spread[1] over s's sample points (as if all of s shone
-    like each of them: how it varies across the source; 0 for an exact factor).
+def link_factor(r, s, kind, elem, area, n_corners, has_outline, first_child, n_child, Gr, Gs, near,
+                out, spread):  # pragma: no cover - compiled
+    """Unoccluded factors of link (r, s), receiver geometry Gr, source geometry Gs: out[0] for a
+    leaf or planar receiver, out[0:6] for a cluster's six channels. Returns the power-weighted
+    factor F_eff (r's received power per unit of B_s, divided by A_r); spread[0] the range of
+    F_eff over r's quadrature points (how much it varies across the receiver), spread[1] over
+    s's sample points (as if all of s shone like each of them: how it varies across the source).
 
     The receiver's average: over its SAMPLES points, or, where the source's factor is exact and
     the two are ``near``, a 3 x 3 Gauss rule on a parallelogram receiver (a leaf, or a node with
     an outline; 0.3 % at half the near-field distance, where 2 x 2 Gauss points are off by 2 %)
     or Dunavant's 6-point rule on a triangle leaf."""
+    normal, axes, points, corners, outline, centroid = Gr[0], Gr[1], Gr[2], Gr[3], Gr[4], Gr[5]
+    s_normal, s_points = Gs[0], Gs[2]
     for k in range(6):
         out[k] = 0.0
     exact_src = kind[s] == LEAF or has_outline[s]
     fine_src = near and kind[s] == PLANAR and not exact_src
     per_src = np.zeros(SAMPLES)
+    dummy = np.zeros(SAMPLES)
     lo_r, hi_r = np.inf, -np.inf
     if kind[r] != CLUSTER:
         nx, ny, nz = normal[r, 0], normal[r, 1], normal[r, 2]
-        rule = False
-        tri_rule = False
+        rule = 0  # 0: the node's sample points, 4: 3 x 3 Gauss on a parallelogram, 3: triangle
+        poly = corners[0]
         if near and exact_src:
-            if kind[r] == LEAF and n_corners[elem[r]] == 4:
+            if kind[r] == LEAF:
                 poly = corners[elem[r]]
-                rule = True
-            elif kind[r] == LEAF:
-                poly = corners[elem[r]]
-                tri_rule = True
+                rule = 4 if n_corners[elem[r]] == 4 else 3
             elif has_outline[r]:
                 poly = outline[r]
-                rule = True
-        if tri_rule:
-            total = 0.0
+                rule = 4
+        total = 0.0
+        if rule == 3:
             for q in range(6):
                 l0, l1, wq = _T6[q]
                 l2 = 1.0 - l0 - l1
                 px = l0 * poly[0, 0] + l1 * poly[1, 0] + l2 * poly[2, 0]
                 py = l0 * poly[0, 1] + l1 * poly[1, 1] + l2 * poly[2, 1]
                 pz = l0 * poly[0, 2] + l1 * poly[1, 2] + l2 * poly[2, 2]
-                f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points,
-                                  corners, n_corners, outline, exact_src, per_src, 0.0, fine_src, first_child, n_child, centroid)
+                f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, n_corners, first_child,
+                                  n_child, Gs, exact_src, fine_src, per_src, 0.0)
                 total += wq * f
                 lo_r = min(lo_r, f)
                 hi_r = max(hi_r, f)
-            out[0] = min(total, 1.0)
-        elif rule:
+        elif rule == 4:
             ax, ay, az = poly[0, 0], poly[0, 1], poly[0, 2]
             ux, uy, uz = poly[1, 0] - ax, poly[1, 1] - ay, poly[1, 2] - az
             vx, vy, vz = poly[3, 0] - ax, poly[3, 1] - ay, poly[3, 2] - az
-            total = 0.0
             for a in range(3):
                 for b in range(3):
                     px = ax + _G3[a] * ux + _G3[b] * vx
                     py = ay + _G3[a] * uy + _G3[b] * vy
                     pz = az + _G3[a] * uz + _G3[b] * vz
-                    f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, normal, axes, points,
-                                      corners, n_corners, outline, exact_src, per_src, 0.0, fine_src, first_child, n_child, centroid)
+                    f = _point_factor(px, py, pz, nx, ny, nz, s, kind, elem, area, n_corners, first_child,
+                                      n_child, Gs, exact_src, fine_src, per_src, 0.0)
                     total += _W3[a] * _W3[b] * f
                     lo_r = min(lo_r, f)
                     hi_r = max(hi_r, f)
-            out[0] = min(total, 1.0)
         else:
-            total = 0.0
             for i in range(SAMPLES):
                 f = _point_factor(points[r, i, 0], points[r, i, 1], points[r, i, 2], nx, ny, nz, s, kind,
-                                  elem, area, normal, axes, points, corners, n_corners, outline, exact_src,
-                                  per_src, 1.0, fine_src, first_child, n_child, centroid)
+                                  elem, area, n_corners, first_child, n_child, Gs, exact_src, fine_src,
+                                  per_src, 1.0)
                 total += f / SAMPLES
                 lo_r = min(lo_r, f)
                 hi_r = max(hi_r, f)
-            out[0] = min(total, 1.0)
+        out[0] = min(total, 1.0)
         f_eff = out[0]
     else:
         # a receiving cluster: each channel at its centroid; the range over its sample points
         for ch in range(6):
             ex = _axis(ch)
             out[ch] = _point_factor(centroid[r, 0], centroid[r, 1], centroid[r, 2], ex[0], ex[1], ex[2], s,
-                                    kind, elem, area, normal, axes, points, corners, n_corners, outline,
-                                    exact_src, per_src, axes[r, ch] / area[r], False, first_child, n_child,
-                                    centroid)
-        dummy = np.zeros(SAMPLES)
+                                    kind, elem, area, n_corners, first_child, n_child, Gs, exact_src,
+                                    False, per_src, axes[r, ch] / area[r])
         for i in range(SAMPLES):
             f_point = 0.0
             for ch in range(6):
                 ex = _axis(ch)
                 f = _point_factor(points[r, i, 0], points[r, i, 1], points[r, i, 2], ex[0], ex[1], ex[2], s,
-                                  kind, elem, area, normal, axes, points, corners, n_corners, outline,
-                                  exact_src, dummy, 0.0, False, first_child, n_child, centroid)
+                                  kind, elem, area, n_corners, first_child, n_child, Gs, exact_src, False,
+                                  dummy, 0.0)
                 f_point += axes[r, ch] / area[r] * f
             lo_r = min(lo_r, f_point)
             hi_r = max(hi_r, f_point)
@@ -266,12 +284,10 @@ def link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners
     if kind[s] != CLUSTER:
         # how much each part of the source sends to r: the factor from s's sample points to r
         exact_rec = kind[r] == LEAF or has_outline[r]
-        dummy = np.zeros(SAMPLES)
         for j in range(SAMPLES):
-            f = _point_factor(points[s, j, 0], points[s, j, 1], points[s, j, 2], normal[s, 0], normal[s, 1],
-                              normal[s, 2], r, kind, elem, area, normal, axes, points, corners, n_corners,
-                              outline, exact_rec, dummy, 0.0, near and kind[r] == PLANAR and not exact_rec,
-                              first_child, n_child, centroid)
+            f = _point_factor(s_points[s, j, 0], s_points[s, j, 1], s_points[s, j, 2], s_normal[s, 0],
+                              s_normal[s, 1], s_normal[s, 2], r, kind, elem, area, n_corners, first_child,
+                              n_child, Gr, exact_rec, near and kind[r] == PLANAR and not exact_rec, dummy, 0.0)
             lo_s = min(lo_s, f)
             hi_s = max(hi_s, f)
         spread[1] = (hi_s - lo_s) * area[s] / area[r]  # in units of F_rs (reciprocity)
@@ -295,13 +311,31 @@ def _split_side(r, s, kind, area):  # pragma: no cover - compiled
     return FINAL
 
 
+@njit(cache=True, nogil=True)
+def _seg_distance(px, py, pz, ax, ay, az, bx, by, bz):  # pragma: no cover - compiled
+    """Distance from point p to the segment a-b."""
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    vx, vy, vz = px - ax, py - ay, pz - az
+    uu = ux * ux + uy * uy + uz * uz
+    t = 0.0 if uu <= 0.0 else min(max((vx * ux + vy * uy + vz * uz) / uu, 0.0), 1.0)
+    dx, dy, dz = vx - t * ux, vy - t * uy, vz - t * uz
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 @njit(cache=True, parallel=True)
-def classify(rs, ss, kind, lo, hi, polygon, elem, area, normal, axes, lower, upper, centre, radius,
-             points, corners, n_corners, outline, has_outline, first_child, n_child, centroid, b_oracle,
-             eps, out_f, out_err, out_status):  # pragma: no cover
+def classify(rs, ss, kind, lo, hi, polygon, elem, area, n_corners, has_outline, first_child, n_child,
+             radius, Gr, Gs, mirror, b_oracle, eps, out_f, out_err, out_status):  # pragma: no cover
     """Factors (m, 6), oracle power (m,) and status (m,) of candidate links (rs[i], ss[i])
-    (see the module docstring); b_oracle (n,) the luminous radiosity each source node is
-    judged by, eps the power threshold (lm)."""
+    (see the module docstring); b_oracle (n, 2) each node's largest luminous radiosity and the
+    range of its leaves' (lm/m2), eps the power threshold (lm).
+
+    mirror : (10,) float64, all zero for straight links; else the reflector of a link by way of a
+    mirror or pane: its plane's point (3), unit normal (3), aperture centre (3) and radius, Gs the
+    tree's image in that plane. Such a link joins a receiver and a source both in front of the
+    plane, through the aperture; a node may see its own image."""
+    normal, points, lower, upper, centre = Gr[0], Gr[2], Gr[6], Gr[7], Gr[8]
+    s_normal, s_points, s_lower, s_upper, s_centre = Gs[0], Gs[2], Gs[6], Gs[7], Gs[8]
+    via = mirror[3] != 0.0 or mirror[4] != 0.0 or mirror[5] != 0.0
     for t in prange(len(rs)):
         r, s = rs[t], ss[t]
         out_err[t] = 0.0
@@ -309,53 +343,68 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, normal, axes, lower, upp
             out_f[t, k] = 0.0
         planar_r = kind[r] != CLUSTER
         planar_s = kind[s] != CLUSTER
-        if lo[r] < hi[s] and lo[s] < hi[r]:  # one contains the other
-            if planar_r and planar_s:
-                out_status[t] = DROP  # the same polygon
-            elif hi[r] - lo[r] >= hi[s] - lo[s]:
-                out_status[t] = SPLIT_R
-            else:
-                out_status[t] = SPLIT_S
-            continue
-        if planar_r and planar_s and polygon[r] == polygon[s]:
-            out_status[t] = DROP
-            continue
+        if via:
+            # both in front of the reflector, and the aperture between the receiver and the image
+            if (_behind(lower, upper, r, mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5])
+                    or _behind(lower, upper, s, mirror[0], mirror[1], mirror[2], mirror[3], mirror[4],
+                               mirror[5])):
+                out_status[t] = DROP
+                continue
+            if _seg_distance(mirror[6], mirror[7], mirror[8], centre[r, 0], centre[r, 1], centre[r, 2],
+                             s_centre[s, 0], s_centre[s, 1], s_centre[s, 2]) > mirror[9] + max(radius[r], radius[s]):
+                out_status[t] = DROP
+                continue
+        else:
+            if lo[r] < hi[s] and lo[s] < hi[r]:  # one contains the other
+                if planar_r and planar_s:
+                    out_status[t] = DROP  # the same polygon
+                elif hi[r] - lo[r] >= hi[s] - lo[s]:
+                    out_status[t] = SPLIT_R
+                else:
+                    out_status[t] = SPLIT_S
+                continue
+            if planar_r and planar_s and polygon[r] == polygon[s]:
+                out_status[t] = DROP
+                continue
         # exact culling: a planar node sees nothing behind its plane, and is seen from its front only
-        if planar_r and _behind(lower, upper, s, points[r, 0, 0], points[r, 0, 1], points[r, 0, 2],
+        if planar_r and _behind(s_lower, s_upper, s, points[r, 0, 0], points[r, 0, 1], points[r, 0, 2],
                                 normal[r, 0], normal[r, 1], normal[r, 2]):
             out_status[t] = DROP
             continue
-        if planar_s and _behind(lower, upper, r, points[s, 0, 0], points[s, 0, 1], points[s, 0, 2],
-                                normal[s, 0], normal[s, 1], normal[s, 2]):
+        if planar_s and _behind(lower, upper, r, s_points[s, 0, 0], s_points[s, 0, 1], s_points[s, 0, 2],
+                                s_normal[s, 0], s_normal[s, 1], s_normal[s, 2]):
             out_status[t] = DROP
             continue
-        dx = centre[r, 0] - centre[s, 0]
-        dy = centre[r, 1] - centre[s, 1]
-        dz = centre[r, 2] - centre[s, 2]
+        dx = centre[r, 0] - s_centre[s, 0]
+        dy = centre[r, 1] - s_centre[s, 1]
+        dz = centre[r, 2] - s_centre[s, 2]
         d2 = dx * dx + dy * dy + dz * dz
-        if d2 < (NEAR_FIELD * (radius[r] + radius[s])) ** 2:
+        reach = CLUSTER_FAR_FIELD if (kind[r] == CLUSTER or kind[s] == CLUSTER) else NEAR_FIELD
+        if d2 < (reach * (radius[r] + radius[s])) ** 2:
             side = _split_side_near(r, s, kind, radius)
             if side != FINAL:
                 out_status[t] = side
                 continue
         spread = np.zeros(2)
         near = d2 < (FINE_RULE * (radius[r] + radius[s])) ** 2
-        if near and planar_r and kind[r] != LEAF and not has_outline[r]:
+        rough = d2 < (ROUGH_NEAR_FIELD * (radius[r] + radius[s])) ** 2
+        if rough and planar_r and kind[r] != LEAF and not has_outline[r]:
             # no fine rule for a receiver of no simple shape: resolve it while it is this near
             out_status[t] = SPLIT_R
             continue
-        if near and planar_s and kind[s] != LEAF and not has_outline[s]:
+        if rough and planar_s and kind[s] != LEAF and not has_outline[s]:
             # nor an exact factor to such a source
             out_status[t] = SPLIT_S
             continue
-        # between FINE_RULE and twice that, such a source is taken at its children's points
-        near = d2 < (2.0 * FINE_RULE * (radius[r] + radius[s])) ** 2 if not (kind[s] == LEAF or has_outline[s]) else near
-        f_eff = link_factor(r, s, kind, elem, area, normal, axes, points, corners, n_corners, outline,
-                            has_outline, first_child, n_child, centroid, near, out_f[t], spread)
+        if not (kind[s] == LEAF or has_outline[s]):
+            # between FINE_RULE and twice that, such a source is taken at its children's points
+            near = d2 < (2.0 * FINE_RULE * (radius[r] + radius[s])) ** 2
+        f_eff = link_factor(r, s, kind, elem, area, n_corners, has_outline, first_child, n_child, Gr, Gs,
+                            near, out_f[t], spread)
         if f_eff <= 0.0:
             out_status[t] = DROP
             continue
-        power = b_oracle[s] * area[r]
+        power = b_oracle[s, 0] * area[r]
         err_r = power * spread[0]
         err_s = power * spread[1]
         err = max(err_r, err_s, BF_SHARE * power * f_eff)

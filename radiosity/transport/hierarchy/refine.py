@@ -68,13 +68,15 @@ class Refiner:
     def __init__(self, tree, links, visibility, *, max_links: int | None = None):
         self.tree, self.links, self.visibility = tree, links, visibility
         self.max_links = max_links
+        self._geometry = None
+        self.specular = None  # a SpecularLinks casting the visibility of links by way of reflectors
         self.stats = {"candidates": 0, "kept": 0, "occluded": 0, "split_partial": 0,
                       "dense_visibility": 0, "classify_seconds": 0.0, "visibility_seconds": 0.0,
                       "capped": False}
 
     def refine(self, rs, ss, b_oracle, eps: float, *, via: int = -1, factor=None) -> None:
-        """Refine candidates (rs, ss) (m,) int64 under the oracle (b_oracle (n,) luminous lm/m2,
-        eps lm). ``factor`` replaces the straight link factor for specular paths (via >= 0)."""
+        """Refine candidates (rs, ss) (m,) int64 under the oracle (b_oracle (n, 2): each node's
+        largest luminous radiosity and its leaves' range, lm/m2; eps lm). ``factor`` replaces the straight link factor for specular paths (via >= 0)."""
         t = self.tree
         stack = [(np.asarray(rs, np.int64), np.asarray(ss, np.int64))]
         while stack:
@@ -119,7 +121,7 @@ class Refiner:
 
     def _visibility(self, r, s, via, *, dense=False):
         if via >= 0:
-            return self.visibility(r, s, via=via, dense=dense)
+            return self.specular.visibility(r, s, via, dense=dense)
         return self.visibility(r, s, dense=dense)
 
     def _classify(self, r, s, b_oracle, eps, factor=None):
@@ -130,10 +132,11 @@ class Refiner:
         err = np.empty(len(r))
         status = np.empty(len(r), np.int8)
         if factor is None:
-            K.classify(r, s, t.kind, t.lo, t.hi, t.polygon, t.elem, t.area, t.normal, t.axes,
-                       t.lower, t.upper, t.centre, t.radius, t.points, t.corners, t.n_corners,
-                       t.outline, t.has_outline, t.first_child, t.n_child, t.centroid, b_oracle, eps, f, err,
-                       status)
+            if self._geometry is None:
+                self._geometry = K.geometry(t)
+            K.classify(r, s, t.kind, t.lo, t.hi, t.polygon, t.elem, t.area, t.n_corners, t.has_outline,
+                       t.first_child, t.n_child, t.radius, self._geometry, self._geometry, np.zeros(10),
+                       b_oracle, eps, f, err, status)
         else:
             factor(r, s, b_oracle, eps, f, err, status)
         self.stats["classify_seconds"] += time.perf_counter() - t0
@@ -143,6 +146,11 @@ class Refiner:
         if len(r) == 0:
             return
         t = self.tree
+        if via >= 0:
+            # by way of a reflector: the specular weight and the aperture's share are in v; keep
+            # them in the factor (float32), not in the 8 bits of the visibility
+            f = f * v[:, None]
+            v = np.ones_like(v)
         cluster = t.kind[r] == CLUSTER
         self.stats["kept"] += len(r)
         if (~cluster).any():
@@ -166,7 +174,7 @@ class Refiner:
             else:
                 f_eff = (store.ff.astype(np.float64) * t.axes[r]).sum(axis=1) / t.area[r]
             # the oracle's error is at most SAMPLES times the power the link carries unoccluded
-            maybe = np.flatnonzero(b_oracle[s] * f_eff * t.area[r] * SAMPLES > eps)
+            maybe = np.flatnonzero(b_oracle[s, 0] * f_eff * t.area[r] * SAMPLES > eps)
             if len(maybe) == 0:
                 continue
             factor = None if factors is None else factors.get(store.via)

@@ -191,22 +191,25 @@ def leaf_gathered(tree, gatherer: Gatherer, S_elem: np.ndarray) -> np.ndarray:
     return own + inherited
 
 
-def column_gathered(tree, gatherer: Gatherer, row_scale: np.ndarray):
+def column_gathered(tree, gatherer: Gatherer, row_scale: np.ndarray, receiving=None):
     """(own (ne,), inherited (ne,)): what each visible element sends through the links per unit of
     its radiosity, as power (lm per lm/m2): through its own outgoing links (source: its leaf) and
     through its ancestors' (shared by area). A link's receiver takes A_e for a leaf receiver and
     sum A_e x ``row_scale`` (ne,) over a larger receiver's leaves (the scale of their inherited
-    part, `balance`). For exact, reciprocal factors the two sum to A_q times the closure."""
+    part, `balance`); ``receiving`` (ne,) bool: the leaves that count as receivers (a pane passes
+    on what reaches it: the closures count it where it lands). For exact, reciprocal factors the
+    two sum to A_q times the closure."""
     t = tree
     leaf = t.elem >= 0
     le = t.elem[leaf]
+    recv = np.ones(len(t.elem_node)) if receiving is None else np.asarray(receiving, dtype=np.float64)
     W1 = np.zeros((t.n_nodes, 1))
-    W1[leaf, 0] = t.area[leaf] * np.asarray(row_scale)[le]
+    W1[leaf, 0] = t.area[leaf] * np.asarray(row_scale)[le] * recv[le]
     W6 = np.zeros((t.n_nodes, 6))
     W6[leaf] = W1[leaf] * t.coef[leaf]
     pull_sum(t.parent, W1)
     pull_sum(t.parent, W6)
-    W1[leaf, 0] = t.area[leaf]  # a leaf's own links: its own area, unscaled
+    W1[leaf, 0] = t.area[leaf] * recv[le]  # a leaf's own links: its own area, unscaled
     T = np.zeros(t.n_nodes)
     for order, starts, store, w in gatherer.parts:
         _scatter_columns(store.recv, store.src, store.ff, store.vis, store.width, w,
@@ -257,9 +260,9 @@ def balance(tree, gatherer: Gatherer, closure: np.ndarray, opaque: np.ndarray, *
         d_row, sums = rows_scale(d_col)
         if k == 0:
             raw_rows = sums
-            o, i = column_gathered(tree, gatherer, np.where(visible, 1.0, 0.0))
+            o, i = column_gathered(tree, gatherer, np.where(visible, 1.0, 0.0), src > 0)
             raw_cols = np.divide(o + i, area, out=np.zeros_like(c), where=area > 0)
-        own, inh = column_gathered(tree, gatherer, d_row)
+        own, inh = column_gathered(tree, gatherer, d_row, src > 0)
         d = np.divide(area * c - own, inh, out=np.ones_like(c), where=inh > 0)
         d_col = np.where(src > 0, np.clip(d, lo, hi), 0.0)
     d_row, _ = rows_scale(d_col)

@@ -86,9 +86,7 @@ def solve(mesh, leaf: LeafRays, direct, rho_m, emit_m, spec, settings, emit_dire
         if ((spec.kind == MIRROR) | (spec.kind == PANE)).any():
             from radiosity.transport.hierarchy.specular import SpecularLinks
 
-            specular = SpecularLinks.plan(mesh, spec, leaf.engine, leaf.tri_patch, offset,
-                                          max_planes=settings.specular_planes
-                                          if hasattr(settings, "specular_planes") else None)
+            specular = SpecularLinks.plan(mesh, spec, leaf.engine, leaf.tri_patch, offset)
     res = solve_hierarchy(mesh, leaf.engine, hidden=leaf.hidden, closure=leaf.closure, rho=rho, emit=emit,
                           direct=first, link_tolerance=settings.link_tolerance, tolerance=settings.tolerance,
                           max_sweeps=settings.max_sweeps, send_emission=emit_direct is None, opaque=opaque,

@@ -39,13 +39,15 @@ SETTLE_SHARE = 0.01
 
 @dataclass
 class HierarchyResult:
-    """Radiosity B (ne, 3) lm/m2 and irradiance H (ne, 3) lux of every element, the solve's
+    """Radiosity B (ne, 3) lm/m2 and irradiance H (ne, 3) lux of every element, the balance's row
+    (``closure``) and source scales (ne,) and the raw link sums (``cut_sum``), the solve's
     convergence, and the record summary.json keeps under "transport" (`record`)."""
 
     B: np.ndarray
     H: np.ndarray
     closure: np.ndarray
     cut_sum: np.ndarray
+    source_scale: np.ndarray
     iterations: int
     residual: float
     error_bound: float
@@ -57,15 +59,20 @@ class HierarchyResult:
 
 
 def oracle_radiosity(tree, S_elem: np.ndarray) -> np.ndarray:
-    """(n,) the luminous radiosity each node is judged by as a source: the largest of its
-    leaves' (a link sends a node's mean; the error of that mean where the node holds a bright
-    spot is bounded by the peak, so the oracle refines there)."""
+    """(n, 2) what the oracle judges each node by as a source: the largest luminous radiosity of
+    its leaves (a link sends the node's mean; where the node holds a bright spot the error is
+    bounded by the peak) and the range of its leaves' (a node of equal parts sends evenly)."""
     y = np.asarray(S_elem) @ LUMINOUS
     peak = np.zeros(tree.n_nodes)
+    low = np.zeros(tree.n_nodes)
     leaf = tree.elem >= 0
     peak[leaf] = y[tree.elem[leaf]]
+    low[leaf] = -y[tree.elem[leaf]]
+    peak[~leaf] = -np.inf
+    low[~leaf] = -np.inf
     pull_max(tree.parent, peak)
-    return peak
+    pull_max(tree.parent, low)
+    return np.stack([peak, peak + low], axis=1)
 
 
 def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_tolerance: float,
@@ -183,7 +190,8 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
     }
     if specular is not None:
         record["specular"] = specular.record()
-    return HierarchyResult(B=result.B, H=result.H, closure=scale, cut_sum=cut, iterations=result.iterations,
+    return HierarchyResult(B=result.B, H=result.H, closure=scale, cut_sum=cut, source_scale=src_scale,
+                           iterations=result.iterations,
                            residual=result.residual, error_bound=result.error_bound,
                            converged=result.converged, method=result.method, record=record,
                            tree=tree, links=links)

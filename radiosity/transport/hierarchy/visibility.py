@@ -41,11 +41,14 @@ def _facing_point(node, i, tx, ty, tz, points, point_normal):  # pragma: no cove
 
 
 @njit(cache=True, parallel=True)
-def link_rays(rs, ss, kind, normal, points, point_normal, offset, n_rays, origins, dirs, tmax, weight):  # pragma: no cover
+def link_rays(rs, ss, kind, normal, points, point_normal, s_normal, s_points, s_point_normal, offset, n_rays,
+              origins, dirs, tmax, weight):  # pragma: no cover
     """Fill the n_rays rays of each link (rs[t], ss[t]) (SAMPLES: point i to point (i + t) mod
     SAMPLES; SAMPLES^2: every pair): origins, unit dirs (m * n_rays, 3), tmax (m * n_rays,) m
     and kernel weights (m * n_rays,). A cluster's end is the first of its sample points, from
-    the paired one on, whose member faces the other end."""
+    the paired one on, whose member faces the other end. The source's geometry is its own
+    (s_normal, s_points, s_point_normal), the receiver's for straight links, its image in a
+    reflector for links by way of one."""
     for t in prange(len(rs)):
         r, s = rs[t], ss[t]
         for k in range(n_rays):
@@ -53,13 +56,13 @@ def link_rays(rs, ss, kind, normal, points, point_normal, offset, n_rays, origin
             j = (i0 + t) % SAMPLES if n_rays == SAMPLES else k // SAMPLES
             i = i0
             if kind[r] == CLUSTER:
-                i = _facing_point(r, i0, points[s, j, 0], points[s, j, 1], points[s, j, 2], points, point_normal)
+                i = _facing_point(r, i0, s_points[s, j, 0], s_points[s, j, 1], s_points[s, j, 2], points, point_normal)
             if kind[s] == CLUSTER:
-                j = _facing_point(s, j, points[r, i, 0], points[r, i, 1], points[r, i, 2], points, point_normal)
+                j = _facing_point(s, j, points[r, i, 0], points[r, i, 1], points[r, i, 2], s_points, s_point_normal)
             q = t * n_rays + k
-            vx = points[s, j, 0] - points[r, i, 0]
-            vy = points[s, j, 1] - points[r, i, 1]
-            vz = points[s, j, 2] - points[r, i, 2]
+            vx = s_points[s, j, 0] - points[r, i, 0]
+            vy = s_points[s, j, 1] - points[r, i, 1]
+            vz = s_points[s, j, 2] - points[r, i, 2]
             d = math.sqrt(vx * vx + vy * vy + vz * vz)
             if d <= 0.0:
                 d = 1e-30
@@ -73,18 +76,18 @@ def link_rays(rs, ss, kind, normal, points, point_normal, offset, n_rays, origin
                 if wx * ox + wy * oy + wz * oz <= 0.0:
                     ox, oy, oz = wx, wy, wz
             if kind[s] != CLUSTER:
-                tx, ty, tz = normal[s, 0], normal[s, 1], normal[s, 2]
+                tx, ty, tz = s_normal[s, 0], s_normal[s, 1], s_normal[s, 2]
                 w *= max(-(wx * tx + wy * ty + wz * tz), 0.0)
             else:
-                tx, ty, tz = point_normal[s, j, 0], point_normal[s, j, 1], point_normal[s, j, 2]
+                tx, ty, tz = s_point_normal[s, j, 0], s_point_normal[s, j, 1], s_point_normal[s, j, 2]
                 if wx * tx + wy * ty + wz * tz >= 0.0:
                     tx, ty, tz = -wx, -wy, -wz
             ax = points[r, i, 0] + offset * ox
             ay = points[r, i, 1] + offset * oy
             az = points[r, i, 2] + offset * oz
-            bx = points[s, j, 0] + offset * tx
-            by = points[s, j, 1] + offset * ty
-            bz = points[s, j, 2] + offset * tz
+            bx = s_points[s, j, 0] + offset * tx
+            by = s_points[s, j, 1] + offset * ty
+            bz = s_points[s, j, 2] + offset * tz
             ux, uy, uz = bx - ax, by - ay, bz - az
             length = math.sqrt(ux * ux + uy * uy + uz * uz)
             if length <= 0.0:
@@ -139,7 +142,8 @@ class Visibility:
             d = np.empty((m * n_rays, 3))
             tmax = np.empty(m * n_rays)
             w = np.empty(m * n_rays)
-            link_rays(r, s, t.kind, t.normal, t.points, t.point_normal, self.offset, n_rays, o, d, tmax, w)
+            link_rays(r, s, t.kind, t.normal, t.points, t.point_normal, t.normal, t.points, t.point_normal,
+                      self.offset, n_rays, o, d, tmax, w)
             passed = self.passed(o, d, tmax)
             out[a:a + m] = weighted_fraction(passed, w, m, n_rays)
             self.rays += m * n_rays
