@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from radiosity import tolerances
 from radiosity.errors import InputError
@@ -120,7 +121,7 @@ def point_irradiance(source: PointEmitter, points, normals, intersector, offset:
     times their visibility, as the renderer computes it."""
     sr = source.illuminate_white(points, normals, offset)
     out = np.zeros(len(sr.valid))
-    idx = np.nonzero(sr.valid)[0]
+    idx = np.nonzero(sr.valid & (sr.irradiance[:, 0] > 0))[0]  # no ray where no light would pass
     if len(idx) == 0:
         return out
     seen = _visible(intersector, visibility, sr.origins[idx], sr.directions[idx], sr.tmax[idx])
@@ -234,23 +235,70 @@ def shadowed_kernel(points, normals, targets, target_normals, intersector, offse
     to targets (k, 3) facing ``target_normals`` (k, 3), unshadowed and shadowed, in blocks of
     points: yields (slice of the points, g (b, k), g times the light shadow rays pass (b, k)).
     The rays leave each point ``offset`` m along its normal (`_visible`: through panes where
-    ``visibility`` says)."""
+    ``visibility`` says). The kernel and the rays of the pairs it joins are compiled
+    (`_kernel_block`)."""
     m, k = len(points), len(targets)
     if m == 0 or k == 0:
         return
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    normals = np.ascontiguousarray(normals, dtype=np.float64)
+    targets = np.ascontiguousarray(targets, dtype=np.float64)
+    target_normals = np.ascontiguousarray(target_normals, dtype=np.float64)
     per = max(1, chunk // k)
     for start in range(0, m, per):
         s = slice(start, start + per)
-        p = points[s] + offset * normals[s]
-        v = targets[None] - p[:, None]                      # (b, k, 3) point -> target
-        d2 = np.einsum("bkj,bkj->bk", v, v)
-        dist = np.sqrt(d2)
-        cos_r = np.einsum("bkj,bj->bk", v, normals[s]) / dist
-        cos_e = -np.einsum("bkj,kj->bk", v, target_normals) / dist
-        g = np.where((cos_r > 0) & (cos_e > 0), cos_r * cos_e / d2, 0.0)
+        b = len(points[s])
+        g = np.empty((b, k))
+        count = _kernel_block(points[s], normals[s], targets, target_normals, float(offset), g)
         seen = g.copy()
-        bi, ki = np.nonzero(g > 0)
-        if len(bi):
-            seen[bi, ki] *= _visible(intersector, visibility, p[bi], v[bi, ki],
-                                     dist[bi, ki] * (1 - 1e-6) - offset)
+        if count:
+            origins = np.empty((count, 3))
+            dirs = np.empty((count, 3))
+            tmax = np.empty(count)
+            flat = np.empty(count, np.int64)
+            _kernel_rays(points[s], normals[s], targets, float(offset), g, origins, dirs, tmax, flat)
+            seen.reshape(-1)[flat] *= _visible(intersector, visibility, origins, dirs, tmax)
         yield s, g, seen
+
+
+@njit(cache=True)
+def _kernel_block(points, normals, targets, target_normals, offset, g):  # pragma: no cover - compiled
+    """g (b, k) = cos_r cos_e / d^2 where both cosines are positive, else 0, from the points lifted
+    ``offset`` along their normals; returns how many pairs are positive."""
+    count = 0
+    for i in range(points.shape[0]):
+        px = points[i, 0] + offset * normals[i, 0]
+        py = points[i, 1] + offset * normals[i, 1]
+        pz = points[i, 2] + offset * normals[i, 2]
+        for j in range(targets.shape[0]):
+            vx, vy, vz = targets[j, 0] - px, targets[j, 1] - py, targets[j, 2] - pz
+            d2 = vx * vx + vy * vy + vz * vz
+            dist = np.sqrt(d2)
+            cos_r = (vx * normals[i, 0] + vy * normals[i, 1] + vz * normals[i, 2]) / dist
+            cos_e = -(vx * target_normals[j, 0] + vy * target_normals[j, 1] + vz * target_normals[j, 2]) / dist
+            if cos_r > 0 and cos_e > 0:
+                g[i, j] = cos_r * cos_e / d2
+                count += 1
+            else:
+                g[i, j] = 0.0
+    return count
+
+
+@njit(cache=True)
+def _kernel_rays(points, normals, targets, offset, g, origins, dirs, tmax, flat):  # pragma: no cover - compiled
+    """The shadow rays of the pairs with g > 0, in row-major order: origins (c, 3), directions
+    (point to target, not normalised), tmax (c,) m and the flat index of each pair in g."""
+    c = 0
+    k = targets.shape[0]
+    for i in range(points.shape[0]):
+        px = points[i, 0] + offset * normals[i, 0]
+        py = points[i, 1] + offset * normals[i, 1]
+        pz = points[i, 2] + offset * normals[i, 2]
+        for j in range(k):
+            if g[i, j] > 0:
+                vx, vy, vz = targets[j, 0] - px, targets[j, 1] - py, targets[j, 2] - pz
+                origins[c, 0], origins[c, 1], origins[c, 2] = px, py, pz
+                dirs[c, 0], dirs[c, 1], dirs[c, 2] = vx, vy, vz
+                tmax[c] = np.sqrt(vx * vx + vy * vy + vz * vz) * (1 - 1e-6) - offset
+                flat[c] = i * k + j
+                c += 1
