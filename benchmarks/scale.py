@@ -14,7 +14,7 @@ the solve stage's own time, the work plane's E_avg, and against the matrix at th
 
 The matrix path runs up to ``--matrix-max`` elements (default 250k). Its memory guard refuses
 the 200k floor (it counts every element-patch pair dense), so the children that run it pass
-``--bypass-guard``: the guard is given a 64 GB memory figure (`radiosity.mesh.budget.
+``bypass_guard``: the guard is given a memory figure of 1 PB (`radiosity.mesh.budget.
 available_memory` replaced in the child); the table says so.
 
 ``--mitsuba`` adds Mitsuba 3 (scalar_rgb) path tracing of the work plane at one size (default the
@@ -25,7 +25,7 @@ triangles and reflectances (benchmarks/render_vs_mitsuba.py builds its scenes th
 
     python benchmarks/scale.py                        # 10k .. 1M, both methods (about 20 min)
     python benchmarks/scale.py --sizes 200000 --mitsuba
-    python benchmarks/scale.py --sizes 10000,40000 --quick
+    python benchmarks/scale.py --sizes 2500,5000,10000,20000,40000 --solve-only   # the crossover
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def child(spec: dict) -> dict:
     if spec.get("bypass_guard"):
         import radiosity.mesh.budget as budget
 
-        budget.available_memory = lambda: int(64e9)
+        budget.available_memory = lambda: int(1e15)
     from radiosity.pipeline import analyze_scene, scene_settings
     from radiosity.scene.load import load_scene
     from raytrace.optics.colour import LUMINOUS
@@ -70,6 +70,19 @@ def child(spec: dict) -> dict:
     out = Path(spec["out"])
     dim = spec.get("dim")
     t0 = time.perf_counter()
+    if spec.get("solve_only"):
+        from radiosity.pipeline import solve_scene
+
+        sol = solve_scene(scene, st, workers=2, use_cache=False, dim=dim)
+        wall = time.perf_counter() - t0
+        ru = resource.getrusage(resource.RUSAGE_SELF)
+        tr = sol.summary.get("transport", {})
+        return {"elements": sol.summary["counts"]["elements"], "method": spec["method"], "wall": wall,
+                "cpu": ru.ru_utime + ru.ru_stime, "peak_gb": ru.ru_maxrss * 1024 / 1e9, "links": tr.get("links"),
+                "links_per_element": tr.get("links_per_element"), "rounds": tr.get("rounds"),
+                "sweeps": sol.summary["solver"]["iterations"], "solve_s": sol.summary["timings"].get("solve"),
+                "timings": sol.summary["timings"], "E_avg": None, "grid": None,
+                "transport": {k: v for k, v in tr.items() if k not in ("history",)}, "energy": sol.summary["energy"]}
     report = analyze_scene(scene, out, st, dim=dim, workers=2, use_cache=False, reuse=False)
     wall = time.perf_counter() - t0
     summary = json.loads((out / "summary.json").read_text())
@@ -119,6 +132,8 @@ def areas_for(target: int) -> tuple[float, float]:
 
 def compare(a: dict, b: dict) -> tuple[float, float]:
     """(mean difference, 95th-percentile point difference) of b's work plane against a's."""
+    if a.get("grid") is None or b.get("grid") is None:
+        return None, None
     ga, gb = np.load(a["grid"]), np.load(b["grid"])
     ea, eb = ga["illuminance"], gb["illuminance"]
     if len(ea) != len(eb) or not np.allclose(ga["points"], gb["points"]):
@@ -134,6 +149,8 @@ def main(argv=None):
     p.add_argument("--methods", default="matrix,hierarchical")
     p.add_argument("--link-tolerance", type=float, help="override the preset's link_tolerance")
     p.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
+    p.add_argument("--solve-only", action="store_true",
+                   help="solve only (no work plane, no files): the crossover of `transport = auto`")
     p.add_argument("--mitsuba", action="store_true", help="compare the work plane with Mitsuba 3")
     p.add_argument("--mitsuba-size", type=int, default=200_000)
     p.add_argument("--mitsuba-spp", type=int, default=1 << 18, help="samples per work-plane tile")
@@ -154,7 +171,8 @@ def main(argv=None):
             if method == "matrix" and n > args.matrix_max:
                 continue
             spec = {"method": method, "patch": patch, "element": element, "out": str(tmp / f"{method}-{n}"),
-                    "bypass_guard": method == "matrix", "link_tolerance": args.link_tolerance}
+                    "bypass_guard": method == "matrix", "link_tolerance": args.link_tolerance,
+                    "solve_only": args.solve_only}
             print(f"running {method} at about {n} elements (element {element:.4g} m2) ...", flush=True)
             r = run_child(spec, args.timeout)
             results[(n, method)] = r
@@ -163,6 +181,8 @@ def main(argv=None):
                 continue
             ref = results.get((n, "matrix"))
             d_mean, d_p95 = compare(ref, r) if ref and "error" not in ref and method != "matrix" else (None, None)
+            if args.solve_only and ref and "error" not in ref and method != "matrix":
+                d_mean = r["energy"]["absorbed_lm"] / ref["energy"]["absorbed_lm"] - 1  # flux absorbed
             rows.append([r["elements"], method + (" (guard bypassed)" if method == "matrix" else ""),
                          r["wall"], r["cpu"], r["peak_gb"], r["links"], r["links_per_element"], r["sweeps"],
                          r["rounds"], r["solve_s"], r["E_avg"], C.pct(d_mean) if d_mean is not None else "-",

@@ -2,7 +2,8 @@
 
 The layout is regular, so the scene file is generated rather than typed: a 30 x 20 x 3 m floor
 plate (z up, metres), six columns, three desk-height partitions, 48 desk blocks and a grid of
-8 x 6 ceiling luminaires, IES downlights and emitting panels in a checkerboard.
+8 x 6 ceiling luminaires, IES downlights and emitting panels in a checkerboard; columns and
+partitions are closed boxes (their faces against the floor and the ceiling are hidden).
 """
 
 from pathlib import Path
@@ -22,18 +23,20 @@ def poly(points):
     return "[" + ", ".join(f"[{x:.4g}, {y:.4g}, {z:.4g}]" for x, y, z in points) + "]"
 
 
-def block(name, material, x0, y0, x1, y1, z1, out):
-    """The four sides and the top of an axis-aligned block standing on the floor, normals out."""
+def block(name, material, x0, y0, x1, y1, z1, out, *, closed=False):
+    """The four sides and the top of an axis-aligned block standing on the floor, normals out;
+    ``closed``: its bottom too (a closed solid, so sensor points inside it are left out)."""
     faces = {
         "top": [(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)],
+        "bottom": [(x0, y0, 0), (x0, y1, 0), (x1, y1, 0), (x1, y0, 0)],
         "y-": [(x0, y0, 0), (x1, y0, 0), (x1, y0, z1), (x0, y0, z1)],
         "y+": [(x1, y1, 0), (x0, y1, 0), (x0, y1, z1), (x1, y1, z1)],
         "x-": [(x0, y1, 0), (x0, y0, 0), (x0, y0, z1), (x0, y1, z1)],
         "x+": [(x1, y0, 0), (x1, y1, 0), (x1, y1, z1), (x1, y0, z1)],
     }
     for side, pts in faces.items():
-        if side == "top" and z1 >= LZ:
-            continue  # a column meets the ceiling
+        if side == "bottom" and not closed:
+            continue
         out.append(f'[[surfaces]]\nname = "{name} {side}"\nmaterial = "{material}"\npolygon = {poly(pts)}\n')
 
 
@@ -53,10 +56,10 @@ def main():
     out.append("# --- columns, floor to ceiling ---\n")
     for k, (x, y) in enumerate(COLUMNS):
         h = COLUMN / 2
-        block(f"column {k + 1}", "column", x - h, y - h, x + h, y + h, LZ, out)
+        block(f"column {k + 1}", "column", x - h, y - h, x + h, y + h, LZ, out, closed=True)
     out.append("# --- partitions, 1.8 m high ---\n")
     for k, ((x0, y0), (x1, y1)) in enumerate(PARTITIONS):
-        block(f"partition {k + 1}", "partition", x0, y0, x1, y1, PARTITION_HEIGHT, out)
+        block(f"partition {k + 1}", "partition", x0, y0, x1, y1, PARTITION_HEIGHT, out, closed=True)
     out.append("# --- desks ---\n")
     for j, y in enumerate(DESK_Y):
         for i, x in enumerate(DESK_X):
@@ -82,10 +85,11 @@ def main():
 
 
 HEADER = '''# An open-plan office floor of 30 x 20 x 3 m (metres, z up), written by generate.py: six
-# 0.5 m columns, three desk-height partitions (1.8 m), 48 desk blocks (1.6 x 0.8 x 0.74 m) and a
+# 0.5 m columns, three partitions (1.8 m high), 48 desk blocks (1.6 x 0.8 x 0.74 m) and a
 # grid of 8 x 6 ceiling luminaires, 24 IES downlights (downlight.ies, 2700 lm) and 24 emitting
 # panels (0.6 x 0.6 m, 7500 lm/m2 = 2700 lm) in a checkerboard. Every polygon is counter-clockwise
-# seen from the side it faces. At the balanced preset it meshes into about 40k elements; the
+# seen from the side it faces; columns and partitions are closed boxes (the work plane leaves
+# out the points inside them). At the balanced preset it meshes into about 40k elements; the
 # scale benchmark (benchmarks/scale.py) meshes it at up to 1M.
 
 [scene]
