@@ -105,14 +105,20 @@ def child(spec: dict) -> dict:
             "energy": summary["energy"]}
 
 
-def run_child(spec: dict, timeout: float) -> dict:
+def run_child(spec: dict, timeout: float, *, reuse: bool = False) -> dict:
+    """The child's record (also kept as OUT/record.json; ``reuse``: read it back if there)."""
+    saved = Path(spec["out"]) / "record.json"
+    if reuse and saved.is_file():
+        return json.loads(saved.read_text())
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, __file__, "--child", json.dumps(spec)], capture_output=True,
                           text=True, timeout=timeout, env={**os.environ, "PYTHONPATH": str(C.ROOT)})
     if proc.returncode != 0:
         return {"method": spec["method"], "error": (proc.stderr.strip().splitlines() or ["?"])[-1],
                 "wall": time.perf_counter() - t0}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    record = json.loads(proc.stdout.strip().splitlines()[-1])
+    saved.write_text(json.dumps(record))
+    return record
 
 
 def areas_for(target: int) -> tuple[float, float]:
@@ -154,6 +160,7 @@ def main(argv=None):
     p.add_argument("--mitsuba", action="store_true", help="compare the work plane with Mitsuba 3")
     p.add_argument("--mitsuba-size", type=int, default=200_000)
     p.add_argument("--mitsuba-spp", type=int, default=1 << 18, help="samples per work-plane tile")
+    p.add_argument("--reuse", metavar="DIR", help="an earlier run's output folder: reuse its runs where saved")
     p.add_argument("--child", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
@@ -162,7 +169,7 @@ def main(argv=None):
     print(C.machine_line())
     sizes = [int(s) for s in args.sizes.split(",")]
     methods = args.methods.split(",")
-    tmp = Path(tempfile.mkdtemp(prefix="radiosity-scale-"))
+    tmp = Path(args.reuse) if args.reuse else Path(tempfile.mkdtemp(prefix="radiosity-scale-"))
     results = {}
     rows = []
     for n in sizes:
@@ -174,7 +181,7 @@ def main(argv=None):
                     "bypass_guard": method == "matrix", "link_tolerance": args.link_tolerance,
                     "solve_only": args.solve_only}
             print(f"running {method} at about {n} elements (element {element:.4g} m2) ...", flush=True)
-            r = run_child(spec, args.timeout)
+            r = run_child(spec, args.timeout, reuse=args.reuse is not None)
             results[(n, method)] = r
             if "error" in r:
                 rows.append([n, method, "-", "-", "-", "-", "-", "-", "-", "-", "-", "-", r["error"][:60]])
@@ -235,7 +242,7 @@ def mitsuba_compare(args, tmp: Path):
         spec = {"method": method, "patch": patch, "element": element, "out": str(tmp / f"mitsuba-{method}"),
                 "bypass_guard": method == "matrix", "dim": dim, "link_tolerance": args.link_tolerance}
         print(f"running {method} at about {args.mitsuba_size} elements, downlights off ...", flush=True)
-        r = run_child(spec, args.timeout)
+        r = run_child(spec, args.timeout, reuse=args.reuse is not None)
         if "error" in r:
             print(method, "failed:", r["error"])
             continue
@@ -299,17 +306,22 @@ def mitsuba_points(mi, sol_dir: Path, points: np.ndarray, spp: int):
                                                              "value": [float(v) / np.pi for v in emit]}}
         desc[f"m{mid}"] = shape
     for k, (x, y, z) in enumerate(points):
-        desc[f"meter{k}"] = {
+        desc[f"meter{k:04d}"] = {
             "type": "rectangle",
             "to_world": mi.ScalarTransform4f().translate([float(x), float(y), float(z)]).scale([0.5 * METER, 0.5 * METER, 1.0]),
-            "sensor": {"type": "irradiancemeter", "sampler": {"type": "independent", "sample_count": spp},
+            # the sampler's seed makes every sensor distinct (the parser shares equal dictionaries)
+            "sensor": {"type": "irradiancemeter", "sampler": {"type": "independent", "sample_count": spp, "seed": k},
                        "film": {"type": "hdrfilm", "width": 1, "height": 1, "rfilter": {"type": "box"},
                                 "pixel_format": "rgb"}}}
     sc = mi.load_dict(desc)
     out = np.zeros(len(points))
     noise = np.zeros(len(points))
-    for k in range(len(points)):
-        halves = [float(np.array(mi.render(sc, sensor=k, spp=spp // 2, seed=h)).reshape(-1, 3)[0] @ LUMINOUS)
+    for i, sensor in enumerate(sc.sensors()):
+        # the scene's sensors are not in the dictionary's order: match each to its point
+        box = sensor.get_shape().bbox()
+        centre = 0.5 * (np.array(box.min) + np.array(box.max))
+        k = int(np.argmin(np.linalg.norm(points - centre, axis=1)))
+        halves = [float(np.array(mi.render(sc, sensor=i, spp=spp // 2, seed=h)).reshape(-1, 3)[0] @ LUMINOUS)
                   for h in (1, 2)]
         out[k] = 0.5 * (halves[0] + halves[1])
         noise[k] = 0.5 * abs(halves[0] - halves[1])

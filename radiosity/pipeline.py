@@ -145,6 +145,8 @@ def solve_scene(scene, settings: Settings | None = None, *, workers=None, progre
             caustic = caustic + on_map
         say(f"illumination maps: {maps.record['rays']} rays, {maps.record['caustic_lm']:.1f} lm")
     emitters, emitter_info = _emitter_plan(scene, mesh, spec, settings)
+    if hierarchical and emitter_info.get("method") == "form_factors":
+        emitter_info["method"] = "links"  # the hierarchy's links carry the emitters' light
     emit_direct = emit_caustic = None
     if emitters:
         with timer.stage("emitter_light"):

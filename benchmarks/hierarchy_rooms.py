@@ -1,0 +1,106 @@
+"""The sample rooms and the furnace: hierarchical radiosity against the matrix path per surface.
+
+For the office, the Cornell box and the corridor (a mirror and a glazed door), at the balanced
+preset: the mean irradiance (lux) of every [[surfaces]] entry with ``transport = "matrix"`` and
+``"hierarchical"`` at the same meshing. Two meshings: one element per patch (the matrix's
+sources are then the hierarchy's leaves: like against like) and the preset's own (4 elements per
+patch: the matrix reads its sources at the patches, a coarser source than the hierarchy's
+elements; where the two differ there, the matrix at one element per patch says which is right).
+Then the furnace (a closed room with a cabinet, every surface reflecting rho and emitting E:
+B = E / (1 - rho), the flux identity). Times are the solve's (meshing, rows or leaf rays,
+direct light, solve), in one process each, the form-factor cache off.
+
+    python benchmarks/hierarchy_rooms.py                 # about 3 minutes
+    python benchmarks/hierarchy_rooms.py --rooms office --link-tolerance 3e-5
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+
+import numpy as np
+
+import _common as C
+
+ROOMS = {"office": C.OFFICE, "cornell": C.CORNELL,
+         "corridor": C.ROOT / "sample_rooms" / "corridor_mirror" / "scene.toml"}
+
+
+def surface_means(sol, n):
+    from raytrace.optics.colour import LUMINOUS
+
+    out = np.full(n, np.nan)
+    for i in range(n):
+        sel = (sol.surface_id == i) & ~sol.hidden
+        if sel.any():
+            out[i] = float((sol.irradiance[sel] @ LUMINOUS * sol.area[sel]).sum() / sol.area[sel].sum())
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rooms", default="office,cornell,corridor")
+    p.add_argument("--link-tolerance", type=float, help="override the preset's link_tolerance")
+    args = p.parse_args(argv)
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.scene.load import load_scene
+
+    print(C.machine_line())
+    summary = []
+    for name in args.rooms.split(","):
+        scene = load_scene(ROOMS[name])
+        n = len(scene.surfaces)
+        for meshing in ("one element per patch", "preset"):
+            sols, times = {}, {}
+            for transport in ("matrix", "hierarchical"):
+                st = scene_settings(scene, transport=transport, backend="raycast")
+                if args.link_tolerance:
+                    st = dataclasses.replace(st, link_tolerance=args.link_tolerance)
+                if meshing != "preset":
+                    st = dataclasses.replace(st, max_patch_area=st.max_element_area)
+                t0 = time.perf_counter()
+                sols[transport] = solve_scene(scene, st, workers=2, use_cache=False)
+                times[transport] = time.perf_counter() - t0
+            m, h = (surface_means(sols[k], n) for k in ("matrix", "hierarchical"))
+            rel = h / m - 1
+            rows = [[s.label, m[i], h[i], C.pct(rel[i])] for i, s in enumerate(scene.surfaces)]
+            tr = sols["hierarchical"].summary["transport"]
+            C.table(["surface", "matrix lx", "hierarchical lx", "difference"], rows,
+                    title=f"{name}, {meshing} ({sols['matrix'].summary['counts']['elements']} elements): "
+                          f"matrix {times['matrix']:.1f} s, hierarchical {times['hierarchical']:.1f} s, "
+                          f"{tr['links_per_element']:.1f} links per element, link_tolerance {tr['link_tolerance']:g}")
+            e = {k: sols[k].summary["energy"]["relative_residual"] for k in sols}
+            summary.append([name, meshing, sols["matrix"].summary["counts"]["elements"], C.pct(np.nanmax(np.abs(rel))),
+                            C.pct(np.nanmedian(np.abs(rel))), tr["links_per_element"], C.pct(e["matrix"]),
+                            C.pct(e["hierarchical"]), times["matrix"], times["hierarchical"]])
+    C.table(["room", "meshing", "elements", "worst surface", "median surface", "links/el",
+             "flux residual matrix", "flux residual hier.", "matrix s", "hierarchical s"], summary,
+            title="hierarchical against matrix, per surface")
+    furnace(args)
+    return 0
+
+
+def furnace(args):
+    from radiosity.pipeline import scene_settings, solve_scene
+
+    rows = []
+    for rho in (0.5, 0.9, 0.99, 0.999):
+        scene = C.scene_from_text(C.room_text(rho, emittance=2.0, furniture=True), f"furnace{rho}")
+        for transport in ("matrix", "hierarchical"):
+            st = scene_settings(scene, preset="balanced", transport=transport, backend="raycast")
+            t0 = time.perf_counter()
+            sol = solve_scene(scene, st, workers=2, use_cache=False)
+            dt = time.perf_counter() - t0
+            B = sol.radiosity[~sol.hidden, 0]
+            e = sol.summary["energy"]
+            rows.append([rho, transport, f"{np.abs(B / (2.0 / (1.0 - rho)) - 1).max():.2e}",
+                         f"{abs(e['absorbed_lm'] / e['emitted_lm'] - 1):.2e}", sol.summary["solver"]["iterations"], dt])
+    C.table(["rho", "transport", "max |B / (E / (1 - rho)) - 1|", "|absorbed / emitted - 1|", "sweeps", "s"], rows,
+            title="furnace: a closed room with a cabinet, every surface emitting E = 2 and reflecting rho")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
