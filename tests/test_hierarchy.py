@@ -1,10 +1,12 @@
 """Hierarchical radiosity (radiosity.transport.hierarchy) against closed forms and the matrix path:
 the oracle refines a link to Howell's factor, push-pull conserves power across levels, a distant
-cluster's link matches its members', the furnace is exact, and a furnished room agrees with the
-matrix path surface by surface."""
+cluster's link matches its members', the links alone sum to 1 in a closed room, the closures match
+Lambert's view factor to an opening, the flux identity holds where light escapes, and a furnished
+room agrees with the matrix path surface by surface."""
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 
 import numpy as np
@@ -263,23 +265,91 @@ material = "wall"
 """
 
 
-@pytest.mark.parametrize("rho", [0.5, 0.9, 0.999])
-def test_furnace_is_exact(tmp_path, rho):
-    """A closed room with a cabinet, every surface reflecting rho and emitting E: B = E / (1 - rho)
-    on every visible element, and the flux identity (absorbed = emitted, nothing escapes) to
-    0.1 %; the links' own departure from the closures is not zero (the balance did work)."""
-    scene = _scene(tmp_path, _furnace(rho))
-    sol = solve_scene(scene, scene_settings(scene, preset="draft", transport="hierarchical"), workers=1,
+#: the links' raw form-factor sums in a closed room (before `solve.balance`) against 1, area-
+#: weighted mean and 95th percentile per link_tolerance (measured 4.5 % / 9.5 %, 1.6 % / 4.3 %,
+#: 0.22 % / 0.66 %)
+RAW_SUM_TOLERANCE = {1e-3: (0.08, 0.15), 1e-4: (0.03, 0.07), 1e-5: (0.005, 0.015)}
+
+
+def test_links_alone_sum_to_one_in_a_closed_room(tmp_path):
+    """In a closed room (with a cabinet) every element's form factors sum to 1 (closed form). The
+    links' own sums, before the balance scales them to the rays' closures, must approach 1 as
+    link_tolerance falls: the balance corrects a residual of the links, it does not make them.
+    (The furnace B = E / (1 - rho) holds by construction once the rows are scaled to closures of 1,
+    so it is no test of the links; this is.)"""
+    scene = _scene(tmp_path, _furnace(0.9))
+    means = []
+    for tol, (mean_tol, p95_tol) in RAW_SUM_TOLERANCE.items():
+        st = dataclasses.replace(scene_settings(scene, preset="draft", transport="hierarchical"),
+                                 link_tolerance=tol)
+        sol = solve_scene(scene, st, workers=1, use_cache=False)
+        dev = sol.summary["transport"]["closure_deviation"]
+        assert dev["mean"] < mean_tol and dev["p95"] < p95_tol, (tol, dev)
+        means.append(dev["mean"])
+    assert means[0] > means[1] > means[2], means
+
+
+def _open_box(rho):
+    """A unit cube without its lid, every face reflecting rho and emitting 1 lm/m2."""
+    polys = {
+        "floor": "[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]",
+        "wall y=0": "[[0, 0, 0], [0, 0, 1], [1, 0, 1], [1, 0, 0]]",
+        "wall y=1": "[[0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1]]",
+        "wall x=0": "[[0, 0, 0], [0, 1, 0], [0, 1, 1], [0, 0, 1]]",
+        "wall x=1": "[[1, 0, 0], [1, 0, 1], [1, 1, 1], [1, 1, 0]]",
+    }
+    text = f"[materials.w]\nreflectance = {rho}\nemittance = 1.0\n"
+    for name, poly in polys.items():
+        text += f'[[surfaces]]\nname = "{name}"\nmaterial = "w"\npolygon = {poly}\n'
+    return text + "[solve]\nmax_patch_area = 0.01\nmax_element_area = 0.01\nlink_tolerance = 1e-4\n"
+
+
+#: the open box at rho = 0: each element's irradiance is its closure (the rays' hit fraction, to
+#: which the balance scales the links) against 1 - F(element -> opening) in closed form: the
+#: total (measured 1e-4), the 95th-percentile element (measured 1.3 %: 1024 stratified rays each)
+OPEN_BOX_TOTAL = 0.002
+OPEN_BOX_P95 = 0.03
+
+
+def test_open_box_closures_match_the_view_factor_to_the_opening(tmp_path):
+    """The closures the balance scales to are an independent estimate: in a unit cube without its
+    lid, black (rho = 0) and emitting E = 1, the gathered irradiance of each element is what its
+    rays say it sees of the box, and must match 1 - F(element -> opening) from Lambert's closed
+    form element by element; the escaped flux is E x A_opening x F(opening -> box) = 1 lm of 5."""
+    scene = _scene(tmp_path, _open_box(0.0))
+    sol = solve_scene(scene, scene_settings(scene, preset="balanced", transport="hierarchical"), workers=1,
                       use_cache=False)
-    exact = 2.0 / (1.0 - rho)
-    B = sol.radiosity[~sol.hidden, 0]
-    assert np.abs(B / exact - 1.0).max() < 1e-6
+    opening = np.array([[0, 0, 1.0], [0, 1, 1], [1, 1, 1], [1, 0, 1]])  # facing down, into the box
+    exact = np.array([1.0 - polygon_to_polygon(sol.vertices[c[c >= 0]], opening) for c in sol.elem_corners])
+    H = sol.irradiance @ LUMINOUS
+    total = float((sol.area * H).sum())
+    assert total == pytest.approx(float((sol.area * exact).sum()), rel=OPEN_BOX_TOTAL)
+    assert np.percentile(np.abs(H / exact - 1), 95) < OPEN_BOX_P95
     e = sol.summary["energy"]
-    assert abs(e["absorbed_lm"] - e["emitted_lm"]) <= 1e-3 * e["emitted_lm"], e
-    assert abs(e["escaped_lm"]) <= 1e-3 * e["emitted_lm"], e
-    tr = sol.summary["transport"]
-    assert tr["method"] == "hierarchical" and tr["links"] > 0
-    assert tr["closure_deviation"]["mean"] > 1e-4  # raw link sums are not exact by themselves
+    assert e["escaped_lm"] == pytest.approx(1.0, rel=OPEN_BOX_TOTAL * 5), e
+
+
+#: the open box's escaped flux, hierarchical against the matrix path's ray-cast rows (measured
+#: 0.3 % at rho 0.5, 0.1 % at 0.9), and the flux identity (measured 5e-6)
+OPEN_BOX_VS_MATRIX = 0.01
+FLUX_IDENTITY = 1e-3
+
+
+@pytest.mark.parametrize("rho", [0.5, 0.9])
+def test_open_box_flux_identity_and_escape_against_matrix(tmp_path, rho):
+    """The open box reflecting rho: light leaves through the opening after many bounces, so no
+    scaling can make the balance hold by itself: emitted = absorbed + escaped within 0.1 % (the
+    issue's flux identity), and the escaped flux within 1 % of the matrix path's (its own rays,
+    no links)."""
+    scene = _scene(tmp_path, _open_box(rho))
+    out = {}
+    for transport in ("matrix", "hierarchical"):
+        st = scene_settings(scene, preset="draft", transport=transport, backend="raycast")
+        out[transport] = solve_scene(scene, st, workers=1, use_cache=False).summary["energy"]
+    h, m = out["hierarchical"], out["matrix"]
+    assert abs(h["relative_residual"]) < FLUX_IDENTITY, h
+    assert h["escaped_lm"] == pytest.approx(m["escaped_lm"], rel=OPEN_BOX_VS_MATRIX), (h, m)
+    assert h["escaped_lm"] > 0.3 * h["emitted_lm"]  # well above rho = 0's 20 %: the bounces count
 
 
 FURNISHED = """
