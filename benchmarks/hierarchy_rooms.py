@@ -7,7 +7,9 @@ sources are then the hierarchy's leaves: like against like) and the preset's own
 patch: the matrix reads its sources at the patches, a coarser source than the hierarchy's
 elements; where the two differ there, the matrix at one element per patch says which is right).
 Then the furnace (a closed room with a cabinet, every surface reflecting rho and emitting E:
-B = E / (1 - rho), the flux identity). Times are the solve's (meshing, rows or leaf rays,
+B = E / (1 - rho), the flux identity; exact by construction for the hierarchy, whose rows the
+balance scales to closures of 1: the links' raw sums against 1 are the independent figure) and
+the open box (the escaped flux against Lambert's closed form at rho = 0 and the matrix path). Times are the solve's (meshing, rows or leaf rays,
 direct light, solve), in one process each, the form-factor cache off.
 
     python benchmarks/hierarchy_rooms.py                 # about 3 minutes
@@ -84,6 +86,10 @@ def main(argv=None):
 
 
 def furnace(args):
+    """The closed furnace (B = E / (1 - rho); exact by construction once the balance scales the
+    rows to closures of 1, so the independent figure is the links' raw sums against 1) and the
+    open box (a unit cube without its lid: the escaped flux at rho = 0 is 1 lm of 5 in closed
+    form; at rho > 0 the flux identity and the matrix path's escape)."""
     from radiosity.pipeline import scene_settings, solve_scene
 
     rows = []
@@ -96,10 +102,40 @@ def furnace(args):
             dt = time.perf_counter() - t0
             B = sol.radiosity[~sol.hidden, 0]
             e = sol.summary["energy"]
+            dev = sol.summary["transport"].get("closure_deviation", {})
             rows.append([rho, transport, f"{np.abs(B / (2.0 / (1.0 - rho)) - 1).max():.2e}",
-                         f"{abs(e['absorbed_lm'] / e['emitted_lm'] - 1):.2e}", sol.summary["solver"]["iterations"], dt])
-    C.table(["rho", "transport", "max |B / (E / (1 - rho)) - 1|", "|absorbed / emitted - 1|", "sweeps", "s"], rows,
-            title="furnace: a closed room with a cabinet, every surface emitting E = 2 and reflecting rho")
+                         f"{abs(e['absorbed_lm'] / e['emitted_lm'] - 1):.2e}",
+                         C.pct(dev["mean"]) if dev else "-", C.pct(dev["p95"]) if dev else "-",
+                         sol.summary["solver"]["iterations"], dt])
+    C.table(["rho", "transport", "max |B / (E / (1 - rho)) - 1|", "|absorbed / emitted - 1|",
+             "raw link sums vs 1, mean", "p95", "sweeps", "s"], rows,
+            title="furnace: a closed room with a cabinet, every surface emitting E = 2 and reflecting rho "
+                  "(the first two columns hold by construction for the hierarchy; the raw sums do not)")
+    rows = []
+    for rho in (0.0, 0.5, 0.9):
+        scene = C.scene_from_text(open_box_text(rho), f"open_box{rho}")
+        esc = {}
+        for transport in ("matrix", "hierarchical"):
+            st = scene_settings(scene, preset="balanced", transport=transport, backend="raycast")
+            e = solve_scene(scene, st, workers=2, use_cache=False).summary["energy"]
+            esc[transport] = e["escaped_lm"]
+            rows.append([rho, transport, e["emitted_lm"], e["escaped_lm"],
+                         C.pct(e["escaped_lm"] - 1.0) if rho == 0.0 else "-",
+                         C.pct(e["escaped_lm"] / esc["matrix"] - 1) if transport != "matrix" else "-",
+                         f"{abs(e['relative_residual']):.1e}"])
+    C.table(["rho", "transport", "emitted lm", "escaped lm", "vs closed form (1 lm)", "vs matrix",
+             "|flux residual|"], rows, title="open box: a unit cube without its lid, every face emitting 1 lm/m2")
+
+
+def open_box_text(rho):
+    """A unit cube without its lid, 10 x 10 elements a face, reflecting rho and emitting 1 lm/m2."""
+    polys = [[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 0, 0], [0, 0, 1], [1, 0, 1], [1, 0, 0]],
+             [[0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1]], [[0, 0, 0], [0, 1, 0], [0, 1, 1], [0, 0, 1]],
+             [[1, 0, 0], [1, 0, 1], [1, 1, 1], [1, 1, 0]]]
+    text = f"[materials.w]\nreflectance = {rho}\nemittance = 1.0\n"
+    for poly in polys:
+        text += f'[[surfaces]]\nmaterial = "w"\npolygon = {poly}\n'
+    return text + "[solve]\nmax_patch_area = 0.01\nmax_element_area = 0.01\n"
 
 
 if __name__ == "__main__":

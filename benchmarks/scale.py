@@ -117,6 +117,7 @@ def run_child(spec: dict, timeout: float, *, reuse: bool = False) -> dict:
         return {"method": spec["method"], "error": (proc.stderr.strip().splitlines() or ["?"])[-1],
                 "wall": time.perf_counter() - t0}
     record = json.loads(proc.stdout.strip().splitlines()[-1])
+    saved.parent.mkdir(parents=True, exist_ok=True)  # a --solve-only child writes no folder
     saved.write_text(json.dumps(record))
     return record
 
