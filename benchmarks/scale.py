@@ -5,8 +5,9 @@ downlights and 24 emitting panels, a work-plane grid at 0.25 m). Each size meshe
 ``max_element_area = A / N`` (A the surfaces' area) with patches of 4 elements, as the issue's
 200k case (0.035 / 0.0088 m2). Every run is `radiosity.pipeline.analyze_scene` (solve, the work
 plane, the files of `radiosity analyze`) in a fresh child process, so its peak memory
-(ru_maxrss, the child's own) and CPU time (user + system, all threads) are its own; wall time
-is measured around it.
+(ru_maxrss, the child's own; the largest of its own worker processes' is added, since the
+matrix path's rows run in two spawned workers beside it) and CPU time (user + system, all
+threads, its worker processes included) are its own; wall time is measured around it.
 
 Columns: elements, method, wall s, CPU s, peak GB, links, links per element, sweeps, rounds,
 the solve stage's own time, the work plane's E_avg, and against the matrix at the same meshing
@@ -75,10 +76,10 @@ def child(spec: dict) -> dict:
 
         sol = solve_scene(scene, st, workers=2, use_cache=False, dim=dim)
         wall = time.perf_counter() - t0
-        ru = resource.getrusage(resource.RUSAGE_SELF)
+        cpu, peak = _usage()
         tr = sol.summary.get("transport", {})
         return {"elements": sol.summary["counts"]["elements"], "method": spec["method"], "wall": wall,
-                "cpu": ru.ru_utime + ru.ru_stime, "peak_gb": ru.ru_maxrss * 1024 / 1e9, "links": tr.get("links"),
+                "cpu": cpu, "peak_gb": peak, "links": tr.get("links"),
                 "links_per_element": tr.get("links_per_element"), "rounds": tr.get("rounds"),
                 "sweeps": sol.summary["solver"]["iterations"], "solve_s": sol.summary["timings"].get("solve"),
                 "timings": sol.summary["timings"], "E_avg": None, "grid": None,
@@ -93,16 +94,24 @@ def child(spec: dict) -> dict:
     pts = np.array([[float(r["x"]), float(r["y"]), float(r["z"])] for r in rows])
     e = np.array([float(r["illuminance"]) for r in rows])
     np.savez(out / "workplane.npz", points=pts, illuminance=e)
-    ru = resource.getrusage(resource.RUSAGE_SELF)
+    cpu, peak = _usage()
     tr = summary.get("transport", {})
     return {"elements": summary["counts"]["elements"], "method": spec["method"], "wall": wall,
-            "cpu": ru.ru_utime + ru.ru_stime, "peak_gb": ru.ru_maxrss * 1024 / 1e9,
+            "cpu": cpu, "peak_gb": peak,
             "links": tr.get("links"), "links_per_element": tr.get("links_per_element"),
             "rounds": tr.get("rounds"), "sweeps": summary["solver"]["iterations"],
             "solve_s": summary["timings"].get("solve"), "timings": summary["timings"],
             "E_avg": report["grids"]["workplane"]["E_avg"], "grid": str(out / "workplane.npz"),
             "transport": {k: v for k, v in tr.items() if k not in ("history",)},
             "energy": summary["energy"]}
+
+
+def _usage() -> tuple[float, float]:
+    """(CPU s, peak GB) of this process and its finished worker processes: the CPU summed, the
+    memory this process's peak plus the largest worker's (an upper bound of the two at once)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    return cpu, (me.ru_maxrss + kids.ru_maxrss) * 1024 / 1e9
 
 
 def run_child(spec: dict, timeout: float, *, reuse: bool = False) -> dict:
