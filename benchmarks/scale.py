@@ -60,7 +60,6 @@ def child(spec: dict) -> dict:
         budget.available_memory = lambda: int(1e15)
     from radiosity.pipeline import analyze_scene, scene_settings
     from radiosity.scene.load import load_scene
-    from raytrace.optics.colour import LUMINOUS
 
     scene = load_scene(FLOOR)
     st = scene_settings(scene, transport=spec["method"])
@@ -260,9 +259,15 @@ def mitsuba_compare(args, tmp: Path):
     g = np.load(ours["hierarchical"]["grid"])
     pick = np.linspace(0, len(g["points"]) - 1, MITSUBA_POINTS).astype(int)
     points = g["points"][pick]
-    t0 = time.perf_counter()
-    ref, noise = mitsuba_points(mi, Path(ours["hierarchical"]["grid"]).parent, points, args.mitsuba_spp)
-    t_mi = time.perf_counter() - t0
+    saved = tmp / f"mitsuba-reference-{args.mitsuba_spp}.npz"  # 18 min at load 8: kept for --reuse
+    if args.reuse and saved.is_file() and np.allclose(np.load(saved)["points"], points):
+        z = np.load(saved)
+        ref, noise, t_mi = z["illuminance"], z["noise"], float(z["seconds"])
+    else:
+        t0 = time.perf_counter()
+        ref, noise = mitsuba_points(mi, Path(ours["hierarchical"]["grid"]).parent, points, args.mitsuba_spp)
+        t_mi = time.perf_counter() - t0
+        np.savez(saved, points=points, illuminance=ref, noise=noise, seconds=t_mi)
     rows = []
     for method, r in ours.items():
         e = np.load(r["grid"])["illuminance"][pick]

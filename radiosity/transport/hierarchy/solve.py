@@ -237,8 +237,11 @@ def balance(tree, gatherer: Gatherer, closure: np.ndarray, opaque: np.ndarray, *
     inherited, and sends through its ancestors' links its radiosity x source scale. Rows alone
     would make the furnace exact, but a bright spot in the middle of a surface (which sees the
     room better than its coarser ancestors do) would send too little; columns alone, the reverse;
-    both make a closed room conserve power and the furnace exact. The raw sums' departure from
-    the closures is the links' error (the error estimate). Scales are clamped to
+    both make a closed room conserve power. The closures are the elements' own ray estimates
+    (`closure.py`), not the links': where they are 1 (a closed room) the furnace comes out exact
+    by this construction, so it tests nothing of the links; the raw sums' departure from the
+    closures is the links' error (the error estimate, and what tests/test_hierarchy.py holds
+    against the closed form 1). Scales are clamped to
     [1/clamp, clamp]; hidden elements get 0; panes send nothing (``opaque`` False)."""
     visible = tree.elem_node >= 0
     area = np.zeros(len(tree.elem_node))
