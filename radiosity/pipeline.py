@@ -3,14 +3,14 @@
 inputs and outputs (arrays with shapes and units).
 
 `solve_scene`: the daylight as data, a night sky refused before any work
-(`daylight.stage.scene_light`); the memory guard (`mesh.budget.check_budget`); the caustic beams
-(`transport.first_shot.plan_light`); "meshing" (`mesh.build.build_mesh`); "form_factors"
-(`formfactors.stage.form_factors`, cached); the first shot (`transport.first_shot.cast`);
-"solve" (`transport.system.solve`); "adaptive" (`transport.refinement.Refinement`); "spectral"
-(`transport.spectral.spectral_solve`); "daylight_solve" (`transport.system.solve` on the
-daylight's own first shot, for the daylight factors, where the scene has other light too); the
-energy balance (`transport.system.energy_balance`); the Solution and its summary
-(`results.solve_record`).
+(`daylight.stage.scene_light`); the transport and its memory guard
+(`transport.hierarchy.memory.choose_and_check`); the caustic beams (`transport.first_shot
+.plan_light`); "meshing" (`mesh.build.build_mesh`); "form_factors" (`formfactors.stage
+.form_factors`, cached; the hierarchy's `leaf_stage`); the first shot (`transport.first_shot
+.cast`); "solve" (`transport.system.solve`); "adaptive" (`transport.refinement.Refinement`);
+"spectral" (`transport.spectral.spectral_solve`); "daylight_solve" (`transport.system.solve` on
+the daylight's own first shot, for the daylight factors, where the scene has other light too);
+the energy balance (`transport.system.energy_balance`); the Solution, its summary (`results.solve_record`).
 
 `analyze_scene`: the solve (or OUT's solution of the same scene and settings), the envelope once
 (`mesh.envelope.scene_envelope`), one light at points for the grids, the views' glare and the
@@ -24,13 +24,14 @@ from contextlib import contextmanager
 
 from radiosity.daylight.stage import scene_light
 from radiosity.formfactors.stage import form_factors, resolve_backend
-from radiosity.mesh.budget import check_budget
 from radiosity.mesh.build import build_mesh
 from radiosity.results import solve_record
 from radiosity.results.solution import Solution
 from radiosity.scene.materials import MIRROR, PANE, has_kind, has_specular, specular_patches
 from radiosity.scene.settings import Settings, settings_for
 from radiosity.transport import first_shot, system
+from radiosity.transport.hierarchy.memory import choose_and_check
+from radiosity.transport.hierarchy.stage import leaf_stage
 from radiosity.transport.caustic_stage import caustics_writer
 
 
@@ -75,8 +76,10 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     timer, say = Timer(), log or (lambda msg: None)
     daylight, sun = scene_light(scene)
     backend = resolve_backend(settings.backend, gl)
-    check_budget(scene, settings, backend=backend, mirrors=has_kind(scene.materials, MIRROR),
-                 panes=has_kind(scene.materials, PANE))
+    # the transport chosen (auto: the hierarchy where the matrix won't fit), by its guard; summary: `asked`
+    settings, asked = choose_and_check(scene, settings, backend=backend, mirrors=has_kind(scene.materials, MIRROR),
+                                panes=has_kind(scene.materials, PANE)), settings
+    hierarchical = settings.transport == "hierarchical"
     plan = first_shot.plan_light(scene, settings, dim=dim, daylight=daylight, sun=sun, timer=timer)
     if plan.trace is not None:
         say(f"caustic beams: {len(plan.trace.beams)} beams, {len(plan.trace.caustics)} caustic polygons")
@@ -88,9 +91,9 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     say(f"meshed: {mesh.n_patches} patches, {mesh.n_elements} elements")
     spec = specular_patches(scene.materials, mesh.patch_material) if has_specular(scene.materials) else None
     with timer.stage("form_factors"):
-        ff, ff_record = form_factors(mesh, settings, backend=backend, specular=spec, use_cache=use_cache,
-                                     cache_folder=cache_folder, workers=workers, progress=progress, gl=gl,
-                                     client=client)
+        ff, ff_record = leaf_stage(mesh, settings, spec) if hierarchical else form_factors(  # the rows or rays
+            mesh, settings, backend=backend, specular=spec, use_cache=use_cache, cache_folder=cache_folder,
+            workers=workers, progress=progress, gl=gl, client=client)
     say(f"form factors: {ff.backend} ({'cached' if ff_record['cached'] else ff.renderer})")
     shot = first_shot.cast(scene, mesh, ff.hidden, spec, settings, plan, dim=dim, use_cache=use_cache,
                            cache_folder=cache_folder, timer=timer, say=say, envelope=envelope)
@@ -98,7 +101,7 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     with timer.stage("solve"):
         H, B, solver = system.solve(mesh, ff, shot, materials, settings)
     refinement, hanging, refined = None, None, False
-    if settings.subdivision_threshold > 0:
+    if settings.subdivision_threshold > 0 and not hierarchical:  # the hierarchy refines links, not the mesh
         from radiosity.transport.refinement import Refinement
 
         with timer.stage("adaptive"):
@@ -125,7 +128,7 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     balance = system.energy_balance(mesh, ff, shot.direct, materials, H, B)
     direct, caustic, flux = first_shot.solution_parts(shot, mesh, ff.hidden, plan)
     say(f"solved: {solver['iterations']} sweeps, error bound {solver['error_estimate']:.2e}")
-    summary = solve_record.summary(scene, _plain(settings), mesh, ff, ff_record, solver, balance, plan, shot,
+    summary = solve_record.summary(scene, _plain(asked), mesh, ff, ff_record, solver, balance, plan, shot,
                                    refinement, flux, timer.stages, spectral=spectral,
                                    daylight_solve=daylight_radiosity is not None)
     sol = solve_record.solved(mesh, ff, materials, H, B, direct, caustic, hanging=hanging, summary=summary,

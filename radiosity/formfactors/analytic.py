@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from radiosity.scene.geometry import clip_half_spaces, clip_polygon, triangulate_polygon
+from radiosity.scene.geometry import clip_polygon, triangulate_polygon
 from radiosity.scene.tolerances import DEGENERATE_AREA, PLANARITY
 
 #: `polygon_to_polygon` default: refinement stops when splitting the triangles changed their
@@ -78,7 +78,7 @@ def point_to_polygon(points, normals, polygon, *, two_sided: bool = False) -> np
     Lambert's contour formula, ``F = 1/(2 pi) sum_i beta_i (n . g_i)``, where edge i of the polygon
     subtends the angle ``beta_i`` at the point and ``g_i`` is the unit normal of the plane through
     the point and the edge. The polygon is first clipped to the half-space above the point's
-    tangent plane (Sutherland-Hodgman, `radiosity.scene.geometry.clip_half_spaces`), so a
+    tangent plane (Sutherland-Hodgman, in `radiosity.formfactors.lambert.contour_one`), so a
     polygon partly behind the point gives the part in front, and one fully behind gives 0.
 
     Parameters
@@ -129,31 +129,31 @@ def contour_terms(ra: np.ndarray, rb: np.ndarray, normals: np.ndarray) -> np.nda
     and the edge, ``normals`` (..., 3) the point's unit normal (broadcast against the edges).
     Returns (...,) float64, 0 for an edge in line with the point. The form factor of a polygon
     is ``-1/(2 pi)`` times the sum over its edges, counter-clockwise about its front normal
-    (positive seen from the front). The one copy of this law: `point_to_polygon` and the mirror
-    images' clipped windows (`radiosity.transport.image_emitters`) sum it."""
-    c = np.cross(ra, rb)
-    c_len = np.linalg.norm(c, axis=-1)
-    beta = np.arctan2(c_len, np.einsum("...c,...c->...", ra, rb))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(c_len > 0, beta * np.einsum("...c,...c->...", c, normals) / c_len, 0.0)
+    (positive seen from the front). The law's one copy is `radiosity.formfactors.lambert`'s edge
+    term: `point_to_polygon` (by `lambert.contour_sums`), the hierarchy's links and the mirror
+    images' clipped windows (`radiosity.transport.image_emitters`, through this function) sum it."""
+    from radiosity.formfactors.lambert import edge_terms
+
+    ra, rb, normals = np.broadcast_arrays(np.asarray(ra, np.float64), np.asarray(rb, np.float64),
+                                          np.asarray(normals, np.float64))
+    shape = ra.shape[:-1]
+    out = np.empty(int(np.prod(shape, dtype=np.int64)))
+    edge_terms(np.ascontiguousarray(ra.reshape(-1, 3)), np.ascontiguousarray(rb.reshape(-1, 3)),
+               np.ascontiguousarray(normals.reshape(-1, 3)), out)
+    return out.reshape(shape)
 
 
 def _contour_sum(p: np.ndarray, n: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Lambert's contour sum over the polygon clipped above each point's tangent plane.
 
     p, n : (m, 3) points and unit normals; poly : (k, 3). Returns (m,) ``-1/(2 pi) sum beta n.g``,
-    positive when the polygon's counter-clockwise side faces the point.
+    positive when the polygon's counter-clockwise side faces the point
+    (`radiosity.formfactors.lambert`, the one compiled copy of the law).
     """
-    k = poly.shape[0]
-    r = poly[None, :, :] - p[:, None, :]  # (m, k, 3), vertices relative to each point
-    h = np.einsum("mkc,mc->mk", r, n)  # (m, k), height above the tangent plane
-    q, count = clip_half_spaces(r, h)  # (m, 2k, 3): the clipped polygons, padded
-    idx = np.arange(2 * k)
-    nxt = np.where(idx[None, :] + 1 < count[:, None], idx[None, :] + 1, 0)
-    q1 = np.take_along_axis(q, nxt[..., None], axis=1)
-    term = contour_terms(q, q1, n[:, None, :])
-    term = np.where(idx[None, :] < count[:, None], term, 0.0)
-    return -term.sum(axis=1) / (2.0 * math.pi)
+    from radiosity.formfactors.lambert import contour_sums
+
+    return contour_sums(np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(n, dtype=np.float64),
+                        np.ascontiguousarray(poly, dtype=np.float64))
 
 
 # ---------------------------------------------------------------------------------------------

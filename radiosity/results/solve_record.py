@@ -25,6 +25,12 @@ def summary(scene, settings: dict, mesh, ff, ff_record: dict, solver: dict, bala
     mats = scene.materials
     rec = shot.records
     emitters = dict(rec["emitters"])
+    transport = dict(solver.get("transport") or {})
+    hierarchical = transport.get("method") == "hierarchical"
+    if hierarchical and emitters.get("method") == "form_factors":
+        emitters["method"] = "links"  # the hierarchy's links carry the emitters' light
+    if transport.get("method") == "matrix" and refinement:
+        transport["rounds"] = 1 + len(refinement.get("rounds", []))
     if "emitter_caustic_lm" in flux:
         emitters["caustic_lm"] = flux["emitter_caustic_lm"]
     beams = dict(plan.beams)
@@ -50,6 +56,7 @@ def summary(scene, settings: dict, mesh, ff, ff_record: dict, solver: dict, bala
         "form_factors": ff_record,
         "solver": {k: solver[k] for k in ("method", "iterations", "final_residual", "error_estimate",
                                           "converged", "tolerance")},
+        "transport": transport,
         "energy": energy,
         "adaptive": refinement,
         "emitters": emitters,
@@ -68,6 +75,8 @@ def summary(scene, settings: dict, mesh, ff, ff_record: dict, solver: dict, bala
                    + (["adaptive"] if refinement is not None else [])
                    + (["daylight_solve"] if daylight_solve else []),
                    "skipped": {**skipped(scene, emitters, beams),
+                               **({"adaptive": "the hierarchy refines its links, not the mesh"}
+                                  if hierarchical and settings.get("subdivision_threshold", 0) > 0 else {}),
                                **(daylight["skipped"] if daylight else
                                   {"sky_light": "no [sky] in the scene", "sun_light": "no [sun] in the scene"}),
                                **({} if maps is not None else {"illumination_maps": imaps.skip_reason(scene)})}},

@@ -401,6 +401,7 @@ SOLVE_KEYS = {
     "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
     "map_texel": float,  # illumination maps' texel size (length unit)
     "spectral_bands": int,  # the spectral solve's bands (radiosity.scene.spectra)
+    "transport": str, "link_tolerance": float,  # the light transport (radiosity.scene.settings)
 }
 
 

@@ -37,8 +37,11 @@ patch counts a dense factorization takes: `DENSE_LIMIT`): (I - rho_c K) is LU-fa
 distinct reflectance column and every channel sharing it solved at once.
 
 A second transport plugs in beside the matrix one: `TRANSPORTS` maps the name of ``[solve]
-transport`` to its solve function of the same signature (a Settings without a ``transport``
-field solves by the matrix). `energy_balance` is the matrix method's flux bookkeeping.
+transport`` to its solve function of the same signature (a Settings whose ``transport`` is not
+one of them, "auto" before the pipeline has chosen, solves by the matrix): ``hierarchical``
+(`hierarchical_solve`, `radiosity.transport.hierarchy`) reads the elements' own rays in place of
+the rows. Each method's record carries summary.json's "transport" block (method, links,
+links_per_element, bytes, rounds, error_estimate). `energy_balance` is the matrix method's flux bookkeeping.
 """
 
 from __future__ import annotations
@@ -120,7 +123,42 @@ def matrix_solve(mesh, ff, first_shot, materials: Materials, settings) -> tuple[
               "final_residual": max(r.residual for r in results),
               "error_estimate": max(r.error_bound for r in results),
               "converged": all(r.converged for r in results), "tolerance": settings.tolerance,
-              "sweeps": [int(r.iterations) for r in results]}
+              "sweeps": [int(r.iterations) for r in results],
+              "transport": matrix_record(ff, mesh, first.error_bound)}
+    return H, B, record
+
+
+def matrix_record(ff, mesh, error_estimate: float) -> dict:
+    """summary.json "transport" of the matrix method: its stored form factors as the links."""
+    F = ff.matrix
+    nnz = int(F.nnz)
+    return {"method": "matrix", "links": nnz, "links_per_element": nnz / max(mesh.n_elements, 1),
+            "bytes": int(F.data.nbytes + F.indices.nbytes + F.indptr.nbytes), "rounds": 1,
+            "error_estimate": float(error_estimate)}
+
+
+def hierarchical_solve(mesh, leaf, first_shot, materials: Materials, settings) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The hierarchical method (`radiosity.transport.hierarchy`): ``leaf`` the elements' own rays
+    (`radiosity.transport.hierarchy.stage.LeafRays`, in place of the form-factor rows); the
+    hierarchy's kernels take three channels, so C channels are solved three at a time (each
+    triple refines its own links)."""
+    from radiosity.transport.hierarchy.stage import solve as solve_hierarchy
+
+    results = []
+
+    def one_call(d, r, e, ed):
+        res, h, b = solve_hierarchy(mesh, leaf, d, r, e, materials.spec, settings, ed)
+        results.append(res)
+        return res, h, b
+
+    H, B, sweeps = solve_channels(one_call, np.asarray(first_shot.direct), materials.rho, materials.emittance,
+                                  getattr(first_shot, "emit_direct", None), per_call=3)
+    first = results[0]
+    record = {"method": first.method, "iterations": max(r.iterations for r in results),
+              "final_residual": max(r.residual for r in results),
+              "error_estimate": max(r.error_bound for r in results),
+              "converged": all(r.converged for r in results), "tolerance": settings.tolerance,
+              "sweeps": sweeps, "transport": first.record}
     return H, B, record
 
 
@@ -162,7 +200,7 @@ def solve_channels(solve, direct: np.ndarray, rho_m: np.ndarray, emit_m: np.ndar
 
 
 #: the transports behind `solve`, by the name of ``[solve] transport``
-TRANSPORTS = {"matrix": matrix_solve}
+TRANSPORTS = {"matrix": matrix_solve, "hierarchical": hierarchical_solve}
 
 
 def _patch_terms(mesh, ff, direct, rho_m, emit_m, spec):
@@ -235,13 +273,14 @@ def energy_balance(mesh, ff, direct, materials: Materials, H, B) -> dict:
     solved scene: ``direct`` (ne, 3) lux the first shot the surfaces reflect, H, B (ne, 3). The
     light a mirror or a pane passes on (its specular reflectance; the pane's Fresnel slab
     reflectance and transmittance at normal incidence, `raytrace.optics.fresnel.slab`) is not
-    absorbed there; what leaves the scene is F's missing row sum."""
+    absorbed there; what leaves the scene is F's missing row sum (the hierarchy's: its closure's)."""
     from radiosity.scene.materials import MIRROR, PANE
 
     spec = materials.spec
     rho_e = materials.rho[mesh.elem_material]
     emit_e = materials.emittance[mesh.elem_material]
-    rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
+    # what each element's form factors sum to: its row, or the closure the hierarchy's links keep
+    rowsum = ff.closure if getattr(ff, "matrix", None) is None else np.asarray(ff.matrix.sum(axis=1)).ravel()
     rho_kept = rho_e
     if spec is not None:
         from raytrace.optics.fresnel import slab
