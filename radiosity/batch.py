@@ -56,10 +56,21 @@ def _out_names(scenes: list) -> list:
     return names
 
 
+def local_cluster(n: int):
+    """A LocalCluster of ``n`` single-threaded worker processes: one scene (or zone) per worker
+    process, one thread each, numba and llvmpipe kept from running their own thread pools on top
+    (the cores are already shared out by the workers). The batch's and the zoned solve's."""
+    from dask.distributed import LocalCluster
+
+    single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    return LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True,
+                        dashboard_address=None, env=single)
+
+
 def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | None = None,
               preset: str | None = None, progress: bool = True) -> list:
     """Analyse ``scenes`` on a Dask cluster; writes OUT/batch.csv and returns its rows."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -71,12 +82,7 @@ def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | N
     else:
         import os
 
-        n = workers or max(1, min(len(scenes), os.cpu_count() or 1))
-        # one scene per worker process, one thread each: keep numba and llvmpipe from running
-        # their own thread pools on top (the cores are already shared out by the workers)
-        single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=single)
+        cluster = local_cluster(workers or max(1, min(len(scenes), os.cpu_count() or 1)))
         client = Client(cluster)
     results = {}
     try:

@@ -95,6 +95,10 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
                           imprints=caustic_imprints(plan.trace))
     say(f"meshed: {mesh.n_patches} patches, {mesh.n_elements} elements")
     spec = specular_patches(scene.materials, mesh.patch_material) if has_specular(scene.materials) else None
+    if settings.zones != "none":  # zone by zone on a Dask cluster
+        return _solve_zoned(scene, settings, mesh, spec, plan, backend, timer, say, workers=workers, gl=gl,
+                            use_cache=use_cache, cache_folder=cache_folder, dim=dim, client=client,
+                            envelope=envelope)
     with timer.stage("form_factors"):
         ff, ff_record = form_factors(mesh, settings, backend=backend, specular=spec, use_cache=use_cache,
                                      cache_folder=cache_folder, workers=workers, progress=progress, gl=gl,
@@ -138,6 +142,70 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
                                    daylight_solve=daylight_radiosity is not None)
     sol = solve_record.solved(mesh, ff, materials, H, B, direct, caustic, hanging=hanging, summary=summary,
                               maps=shot.maps, spectral=spectral, daylight_radiosity=daylight_radiosity)
+    if plan.trace is not None:
+        sol.outputs["caustics.vtp"] = caustics_writer(plan.trace, plan.beam_sources)
+    return sol
+
+
+def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, say, *, workers, gl, use_cache,
+                 cache_folder, dim, client, envelope) -> Solution:
+    """`solve_scene`'s stages 5 to 11 zone by zone (`radiosity.transport.zones`): the zones
+    (`radiosity.mesh.zones.plan_zones`, "zones"), each zone's rows on a worker
+    ("form_factors"), the first shot on the whole mesh, the exchange rounds ("solve", and
+    "daylight_solve" for the daylight factors' own right-hand side). ``client``: an existing
+    cluster's (``--scheduler``), else a LocalCluster of ``workers`` processes (default: one per
+    zone, at most the cores). Adaptive refinement and the spectral solve are the whole scene's:
+    a zoned scene refuses a spectrum, and meshes uniformly (the summary says so)."""
+    import os
+
+    from radiosity.mesh.zones import plan_zones
+    from radiosity.scene.errors import InputError
+    from radiosity.transport.zones import ZonedSolve
+
+    if scene.spectral is not None:
+        raise InputError(scene.path, "solve.zones", "a scene with spectra is solved whole: set "
+                         "zones = \"none\" (the spectral bands are not exchanged between zones)")
+    with timer.stage("zones"):
+        zplan = plan_zones(scene, mesh, settings.zones)
+    say(f"zones: {zplan.count} ({zplan.method}): {', '.join(zplan.names)}")
+    cluster = None
+    if client is None:
+        from dask.distributed import Client
+
+        from radiosity.batch import local_cluster
+
+        cluster = local_cluster(workers or max(1, min(zplan.count, os.cpu_count() or 1)))
+        dask_client = Client(cluster)
+    else:
+        dask_client = client
+    try:
+        with timer.stage("form_factors"):
+            zoned = ZonedSolve(dask_client, mesh, zplan, settings, backend, spec, gl=gl, use_cache=use_cache,
+                               cache_folder=cache_folder, say=say)
+        shot = first_shot.cast(scene, mesh, zoned.hidden, spec, settings, plan, dim=dim, use_cache=use_cache,
+                               cache_folder=cache_folder, timer=timer, say=say, envelope=envelope)
+        materials = system.scene_materials(scene.materials, spec)
+        with timer.stage("solve"):
+            H, B, solver, zones = zoned.solve(shot, materials, settings)
+        daylight_radiosity = None
+        if shot.daylight_only() is not None:
+            with timer.stage("daylight_solve"):
+                daylight_radiosity = zoned.solve(shot.daylight_only(), materials.dark(), settings)[1]
+        zoned.release()
+    finally:
+        if cluster is not None:
+            dask_client.close()
+            cluster.close()
+    balance = system.energy_balance(mesh, zoned, shot.direct, materials, H, B)
+    direct, caustic, flux = first_shot.solution_parts(shot, mesh, zoned.hidden, plan)
+    say(f"solved in {zones['rounds']} exchange rounds, change {zones['change']:.2e}")
+    summary = solve_record.summary(scene, _plain(settings), mesh, zoned, zoned.record, solver, balance, plan, shot,
+                                   None, flux, timer.stages, daylight_solve=daylight_radiosity is not None)
+    summary["zones"] = zones
+    if settings.subdivision_threshold > 0:
+        summary["stages"]["skipped"]["adaptive"] = "a zoned solve meshes uniformly (zones = \"none\" refines)"
+    sol = solve_record.solved(mesh, zoned, materials, H, B, direct, caustic, summary=summary, maps=shot.maps,
+                              daylight_radiosity=daylight_radiosity)
     if plan.trace is not None:
         sol.outputs["caustics.vtp"] = caustics_writer(plan.trace, plan.beam_sources)
     return sol

@@ -19,7 +19,7 @@ from radiosity.scene.geometry import box_polygons, is_simple_polygon, polygon_no
 from radiosity.scene.meshfiles import MeshFileError, read_mesh_file
 from radiosity.scene.daylight_tables import read_site, read_sky, read_sun
 from radiosity.scene.medium import read_medium
-from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene, Surface, View
+from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene, Surface, View, Zone
 from radiosity.scene.photons import read_photons
 from radiosity.scene.table import Table, _missing, _points
 
@@ -64,6 +64,7 @@ def load_scene(path, *, require_light: bool = True) -> Scene:
         grids = space_grids(imported["spaces"])  # a work plane per IfcSpace, as designers expect
     views = _read_views(top, scale, up)
     solve = _read_solve(top)
+    zones = _read_zones(top, surfaces, solve)
     photons = read_photons(top, scale)
     site = read_site(Table(path, "site", top.raw("site")), up / np.linalg.norm(up)) if top.has("site") else None
     sun = read_sun(Table(path, "sun", top.raw("sun")), site) if top.has("sun") else None
@@ -86,7 +87,7 @@ def load_scene(path, *, require_light: bool = True) -> Scene:
     return Scene(path=path, name=name, up=up / np.linalg.norm(up), materials=materials,
                  surfaces=surfaces, luminaires=luminaires, grids=grids, views=views, solve=solve,
                  length_unit=unit, referenced_files=files, photons=photons, site=site, sky=sky, sun=sun,
-                 medium=medium, warnings=tuple(imported["warnings"]), **standards)
+                 medium=medium, warnings=tuple(imported["warnings"]), zones=zones, **standards)
 
 
 def _read_materials(top: Table) -> list:
@@ -401,7 +402,11 @@ SOLVE_KEYS = {
     "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
     "map_texel": float,  # illumination maps' texel size (length unit)
     "spectral_bands": int,  # the spectral solve's bands (radiosity.scene.spectra)
+    "zones": str,  # "none" | "auto": the scene whole, or zone by zone (radiosity.mesh.zones)
 }
+
+#: the values of ``[solve] zones``
+ZONE_MODES = ("none", "auto")
 
 
 #: [solve] keys whose 0 is documented as "off"
@@ -416,7 +421,7 @@ def _read_solve(top: Table) -> dict:
         if not t.has(key):
             continue
         if kind is str:
-            out[key] = t.string(key)
+            out[key] = t.string(key, choices=ZONE_MODES if key == "zones" else None)
         elif kind is int:
             out[key] = t.number(key, integer=True, minimum=1)
         else:
@@ -429,3 +434,41 @@ def _read_solve(top: Table) -> dict:
     t.finish()
     out["_file"] = top.file
     return out
+
+
+def _read_zones(top: Table, surfaces: list, solve: dict) -> tuple:
+    """``[[zones]]`` (``name``, ``surfaces``: the names of the ``[[surfaces]]`` entries in it): a
+    tuple of `Zone`. A surface named in no zone is left to `radiosity.mesh.zones` (zone "rest");
+    an unknown name, a surface in two zones, two zones of one name, or ``[[zones]]`` beside
+    ``[solve] zones = "auto"`` is an error naming the key."""
+    raw = top.raw("zones", [])
+    if not isinstance(raw, list):
+        raise top.error("zones", "expected an array of tables [[zones]]")
+    if raw and solve.get("zones") == "auto":
+        raise InputError(top.file, "solve.zones", "\"auto\" finds the zones from the geometry, but the "
+                         "file names them by hand in [[zones]]: drop one of the two")
+    labels = {s.label: s.index for s in surfaces}
+    owner, names, zones = {}, set(), []
+    for i, entry in enumerate(raw):
+        t = Table(top.file, f"zones[{i}]", entry)
+        name = t.string("name") or _missing(t, "name")
+        if name in names:
+            raise t.error("name", f"a second zone named '{name}'")
+        names.add(name)
+        members = t.raw("surfaces")
+        if members is None:
+            _missing(t, "surfaces")
+        if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
+            raise t.error("surfaces", "expected a non-empty array of surface names")
+        ids = []
+        for m in members:
+            if m not in labels:
+                raise t.error("surfaces", f"no [[surfaces]] entry is named '{m}' "
+                              f"(give the surface a name = \"{m}\")")
+            if m in owner:
+                raise t.error("surfaces", f"surface '{m}' is already in zone '{owner[m]}'")
+            owner[m] = name
+            ids.append(labels[m])
+        t.finish()
+        zones.append(Zone(name=name, surfaces=tuple(ids)))
+    return tuple(zones)

@@ -130,6 +130,14 @@ class View:
 
 
 @dataclass(frozen=True)
+class Zone:
+    """One ``[[zones]]`` entry: a room of a building named by hand (``name``, ``surfaces``)."""
+
+    name: str
+    surfaces: tuple  # indices of its [[surfaces]] entries
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene, in metres. ``solve`` holds the raw ``[solve]`` table (see `presets`)."""
 
@@ -158,6 +166,7 @@ class Scene:
     escape_routes: list = field(default_factory=list)  # [[escape_routes]]: EscapeRoute
     open_areas: list = field(default_factory=list)  # [[open_areas]]: OpenArea
     spectral: object = None  # SpectralSetup where any spectrum is given, else None (RGB)
+    zones: tuple = ()  # [[zones]]: Zone, the rooms named by hand (radiosity.mesh.zones)
 
     @property
     def unit_scale(self) -> float:

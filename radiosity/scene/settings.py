@@ -70,6 +70,8 @@ class Settings:
     max_subdivision_depth : splits of one element at most
     map_texel : m, texel size of the illumination maps (light by way of glass solids and faceted
         mirrors, `radiosity.transport.illumination_maps`): 5, 2, 1, 0.5 cm by preset
+    zones : "none" (the scene whole) | "auto" (rooms found from the geometry) |
+        "named" (the scene's [[zones]]), `radiosity.mesh.zones`
     backend : "auto" | "hemicube" | "raycast"
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
     """
@@ -90,6 +92,7 @@ class Settings:
     max_elements: int = 0
     max_subdivision_depth: int = 3
     map_texel: float = 0.02
+    zones: str = "none"
 
     def formfactor_key(self) -> dict:
         """The settings that change form factors (for the cache key)."""
@@ -121,7 +124,7 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
     for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",
                 "specular_depth", "specular_threshold", "subdivision_threshold", "max_elements",
-                "max_subdivision_depth"):
+                "max_subdivision_depth", "zones"):
         if key in solve:
             explicit[key] = solve[key]
     explicit.update({k: v for k, v in overrides.items() if v is not None})
@@ -158,5 +161,9 @@ def scene_area(scene) -> float:
 
 def settings_for(scene, **overrides) -> Settings:
     """The `Settings` of a scene: its ``[solve]`` table over its preset, sized to its area, then
-    ``overrides`` (`resolve_settings`)."""
-    return resolve_settings(scene.solve, scene_area(scene), scene.unit_scale, **overrides)
+    ``overrides`` (`resolve_settings`). A scene with ``[[zones]]`` is solved by those zones
+    (``zones = "named"``) unless its ``[solve] zones`` is "none"."""
+    s = resolve_settings(scene.solve, scene_area(scene), scene.unit_scale, **overrides)
+    if getattr(scene, "zones", ()) and scene.solve.get("zones") != "none":
+        s = replace(s, zones="named")
+    return s

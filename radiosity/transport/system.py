@@ -210,13 +210,15 @@ def energy_balance(mesh, ff, direct, materials: Materials, H, B) -> dict:
     solved scene: ``direct`` (ne, 3) lux the first shot the surfaces reflect, H, B (ne, 3). The
     light a mirror or a pane passes on (its specular reflectance; the pane's Fresnel slab
     reflectance and transmittance at normal incidence, `raytrace.optics.fresnel.slab`) is not
-    absorbed there; what leaves the scene is F's missing row sum."""
+    absorbed there; what leaves the scene is F's missing row sum (``ff.rowsum`` (ne,) where the
+    operator has it instead of a matrix: `radiosity.transport.zones.ZonedSolve`)."""
     from radiosity.scene.materials import MIRROR, PANE
 
     spec = materials.spec
     rho_e = materials.rho[mesh.elem_material]
     emit_e = materials.emittance[mesh.elem_material]
-    rowsum = np.asarray(ff.matrix.sum(axis=1)).ravel()
+    # the zoned transport keeps its rows on the workers and hands back their sums
+    rowsum = ff.rowsum if getattr(ff, "rowsum", None) is not None else np.asarray(ff.matrix.sum(axis=1)).ravel()
     rho_kept = rho_e
     if spec is not None:
         from raytrace.optics.fresnel import slab

@@ -1,0 +1,342 @@
+"""A building solved zone by zone on a Dask cluster: block Gauss-Seidel over the zones, the light
+through the openings exchanged between rounds (Funkhouser 1996, group iterative methods).
+
+The whole scene's system is B = E + rho (F B + direct), F (ne, np) the element-to-patch rows.
+Cut into zones (`radiosity.mesh.zones.ZonePlan`), zone z's rows split into the columns of its own
+patches and those of the others: B_z = E_z + rho_z (F_zz B_z + F_zw B_w + direct_z). A zone is a
+sub-scene, its own patches and elements, whose first shot is its direct light plus what arrives
+through the openings, F_zw B_w (lux): the light of the other zones' patches that its elements see
+(through a door, a stair opening, a glazed partition). Each round solves every zone's sub-scene
+through the solve seam (`radiosity.transport.system.solve`, so a zone is solved by whatever
+transport ``[solve] transport`` names), zones that see each other one after the other
+(Gauss-Seidel: a zone reads the values its neighbours got earlier in the same round), zones that
+do not see each other side by side on the workers (a greedy colouring of the coupling graph).
+
+Worker state: `build_zone` runs once per zone on a worker and keeps that zone's rows there
+(`ZoneRows`: its elements' rows only, against every patch: the other zones' columns are non-zero
+only where an opening shows them), so a worker holds one zone's form factors, not the
+building's. The rounds send each zone the exchanged values of every patch (np, C) and get back
+its own (m, C) and its elements' H and B. A worker lost mid-run: the scheduler recomputes its
+zone's rows from the task's inputs on another worker (Dask keeps the lineage) and the round's
+tasks are retried (``retries=``).
+
+Stopping rule: the exchanged flux of zone z in a round, Phi_z = sum_e A_e Y(F_zw B_w)_e (lm),
+is compared with the round before; the rounds stop when max_z |Phi_z - Phi_z'| / Phi_z
+(`exchange_change`) is below ``settings.tolerance`` (`MAX_ROUNDS` at most). The exchanged value of a patch is what
+F multiplies: its elements' area-weighted radiosity (less the emission where the emitting
+surfaces' light comes by shadow rays, ``emit_direct``), a mirror's rescaled by 1 / (1 - s)
+(`radiosity.transport.specular`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from raytrace.optics.colour import LUMINOUS
+
+#: the most exchange rounds before the zoned solve reports it did not converge
+MAX_ROUNDS = 60
+#: a zone's exchanged flux is measured against at least this share of the largest zone's
+FLUX_FLOOR = 1e-3
+
+
+@dataclass
+class ZoneRows:
+    """One zone's part of the building, as a worker keeps it between rounds.
+
+    zone : its index; elems (k,) int64 and patches (m,) int64: its elements and patches in the
+    whole mesh; mesh : the zone's sub-scene (its patches and elements, renumbered); ff : its
+    operator for the solve seam (F_zz (k, m) float32 CSR, hidden (k,) bool); outside : F_zw
+    (k, np) float32 CSR, the columns of the other zones' patches (zero in its own); rowsum (k,):
+    its rows' sums over every patch (the energy balance's escaped light); coupled : the zones
+    whose patches it sees; stats : form-factor seconds, bytes, worker, rss_bytes, record.
+    """
+
+    zone: int
+    elems: np.ndarray
+    patches: np.ndarray
+    mesh: object
+    ff: object
+    outside: object
+    rowsum: np.ndarray
+    coupled: tuple
+    stats: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """What the driver needs back from the worker (small): hidden, rowsum, coupled, stats."""
+        return {"hidden": self.ff.hidden, "rowsum": self.rowsum, "coupled": self.coupled, **self.stats}
+
+
+def sub_mesh(mesh, elems: np.ndarray, patches: np.ndarray):
+    """The mesh of ``patches`` (m,) and their elements ``elems`` (k,), renumbered (vertices
+    kept whole; no hemicube items: the zone's rows are already computed)."""
+    index = np.full(mesh.n_patches, -1, dtype=np.int64)
+    index[patches] = np.arange(len(patches))
+    return replace(mesh, elem_corners=mesh.elem_corners[elems], elem_area=mesh.elem_area[elems],
+                   elem_centroid=mesh.elem_centroid[elems], elem_normal=mesh.elem_normal[elems],
+                   elem_patch=index[mesh.elem_patch[elems]], patch_corners=mesh.patch_corners[patches],
+                   patch_area=mesh.patch_area[patches], patch_centroid=mesh.patch_centroid[patches],
+                   patch_normal=mesh.patch_normal[patches], patch_surface=mesh.patch_surface[patches],
+                   patch_material=mesh.patch_material[patches], patch_polygon=mesh.patch_polygon[patches],
+                   items=())
+
+
+def sub_specular(spec, patches: np.ndarray):
+    """The specular table of ``patches`` only (None stays None)."""
+    if spec is None:
+        return None
+    return replace(spec, kind=spec.kind[patches], specular=spec.specular[patches], ior=spec.ior[patches],
+                   transmittance=spec.transmittance[patches])
+
+
+def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, spec, *, gl=None,
+               use_cache: bool = True, cache_folder=None) -> ZoneRows:
+    """Zone ``zone``'s rows (its elements against every patch, the whole scene's geometry as
+    the occluders), computed or read from the form-factor cache, kept as a `ZoneRows`. Runs on
+    a worker; ``patch_zone`` (np,) int64 is the `ZonePlan`'s."""
+    from radiosity.formfactors import FormFactors, element_subset
+    from radiosity.formfactors.stage import form_factors
+
+    t0 = time.perf_counter()
+    elems = np.flatnonzero(patch_zone[mesh.elem_patch] == zone)
+    patches = np.flatnonzero(patch_zone == zone)
+    ff, record = form_factors(element_subset(mesh, elems), settings, backend=backend, specular=spec,
+                              use_cache=use_cache, cache_folder=cache_folder, workers=1, gl=gl)
+    F = ff.matrix.tocsr()
+    own = np.zeros(mesh.n_patches, dtype=bool)
+    own[patches] = True
+    cols = F.tocoo()
+    inside = own[cols.col]
+    from scipy.sparse import csr_matrix
+
+    F_zz = csr_matrix(F[:, patches], dtype=np.float32)
+    outside = csr_matrix((cols.data[~inside], (cols.row[~inside], cols.col[~inside])), shape=F.shape,
+                         dtype=np.float32)
+    coupled = tuple(int(z) for z in np.unique(patch_zone[cols.col[~inside]]))
+    rowsum = np.asarray(F.sum(axis=1)).ravel()
+    sub_ff = FormFactors(matrix=F_zz, back_fraction=ff.back_fraction, hidden=ff.hidden, backend=ff.backend,
+                         renderer=ff.renderer, stats={})
+    nbytes = sum(int(a.nbytes) for M in (F_zz, outside) for a in (M.data, M.indices, M.indptr))
+    stats = {"form_factor_seconds": time.perf_counter() - t0, "bytes": nbytes,
+             "worker": _worker_name(), "rss_bytes": _rss(), "record": record}
+    return ZoneRows(zone=zone, elems=elems, patches=patches, mesh=sub_mesh(mesh, elems, patches), ff=sub_ff,
+                    outside=outside, rowsum=rowsum, coupled=coupled, stats=stats)
+
+
+def solve_zone(rows: ZoneRows, values: np.ndarray, direct: np.ndarray, emit_direct, materials,
+               settings) -> dict:
+    """One round of one zone: its sub-scene solved (`radiosity.transport.system.solve`) with the
+    light arriving through its openings, F_zw ``values`` (values (np, C): every patch's
+    exchanged value, module doc), added to its first shot ``direct`` (k, C) lux. Returns H, B
+    (k, C), its patches' new exchanged values (m, C), the exchanged flux (lm) and the solver's
+    record."""
+    from radiosity.transport.system import Shot, solve
+
+    t0 = time.perf_counter()
+    incoming = np.asarray(rows.outside @ values)
+    spec = sub_specular(materials.spec, rows.patches)
+    sub_materials = replace(materials, spec=spec)
+    H, B, record = solve(rows.mesh, rows.ff, Shot(direct=direct + incoming, emit_direct=emit_direct),
+                         sub_materials, settings)
+    visible = ~rows.ff.hidden
+    leaving = B - materials.emittance[rows.mesh.elem_material] if emit_direct is not None else B
+    out = _patch_means(rows.mesh, leaving, visible)
+    if spec is not None:
+        from radiosity.scene.materials import MIRROR
+
+        out = out * np.where(spec.kind == MIRROR, 1.0 / np.maximum(spec.received, 1e-12), 1.0)[:, None]
+    a = rows.mesh.elem_area * visible
+    flux = float((a[:, None] * incoming).sum(axis=0)[:3] @ LUMINOUS) if incoming.shape[1] >= 3 else \
+        float((a[:, None] * incoming).sum())
+    return {"H": H, "B": B, "values": out, "flux": flux, "record": record, "seconds": time.perf_counter() - t0,
+            "worker": _worker_name()}
+
+
+def exchange_change(flux: np.ndarray, before: np.ndarray) -> float:
+    """The exchange's relative change between two rounds: the largest over the zones of
+    |Phi_z - Phi_z'| / Phi_z (flux, before: (nz,) lm), each zone's worst, not the building's sum
+    (a dim room lit through its door converges as tightly as the bright room beside it). A zone
+    receiving less than `FLUX_FLOOR` of the most any zone receives is measured against that
+    floor (the leak of a crack is not a zone's light)."""
+    scale = np.maximum(flux, FLUX_FLOOR * max(float(flux.max()), 0.0)) if len(flux) else flux
+    diff = np.abs(flux - before)
+    if not np.any(scale > 0):
+        return 0.0 if not np.any(diff > 0) else 1.0
+    return float(np.max(np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), 0.0)))
+
+
+def _patch_means(mesh, values: np.ndarray, visible: np.ndarray) -> np.ndarray:
+    """(m, C) the area-weighted mean of each patch's visible elements' ``values`` (k, C)."""
+    w = mesh.elem_area * visible
+    wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
+    sums = np.stack([np.bincount(mesh.elem_patch, weights=w * values[:, c], minlength=mesh.n_patches)
+                     for c in range(values.shape[1])], axis=1)
+    return sums / np.maximum(wsum, 1e-300)[:, None]
+
+
+def colour_classes(coupled: list) -> list:
+    """Zones grouped so that no two in a group see each other (greedy colouring, zones in
+    order); ``coupled[z]``: the zones zone z sees. Returns a list of lists of zone indices."""
+    n = len(coupled)
+    nbrs = [set() for _ in range(n)]
+    for z, seen in enumerate(coupled):
+        for w in seen:
+            if w != z:
+                nbrs[z].add(w)
+                nbrs[w].add(z)
+    colour = [-1] * n
+    for z in range(n):
+        taken = {colour[w] for w in nbrs[z]}
+        colour[z] = next(c for c in range(n) if c not in taken)
+    return [[z for z in range(n) if colour[z] == c] for c in range(max(colour) + 1)] if n else []
+
+
+class ZonedSolve:
+    """The zoned transport on a Dask ``client``: `build` (each zone's rows on a worker), then
+    `solve` (block Gauss-Seidel rounds, module doc) for each right-hand side the pipeline has
+    (the light, and the daylight alone). ``hidden`` (ne,) and ``rowsum`` (ne,) are the whole
+    mesh's, assembled from the zones' (what the first shot and the energy balance read)."""
+
+    def __init__(self, client, mesh, plan, settings, backend, spec, *, gl=None, use_cache=True,
+                 cache_folder=None, say=None):
+        self.client, self.mesh, self.plan, self.settings = client, mesh, plan, settings
+        self.say = say or (lambda msg: None)
+        self.backend = backend
+        self.stats = {}  # what the summary reads of an operator (no mirror passes counted here)
+        self.hidden = np.zeros(mesh.n_elements, dtype=bool)
+        self.rowsum = np.zeros(mesh.n_elements)
+        self.per_zone = []
+        self.states = []
+        self._build(spec, gl, use_cache, cache_folder)
+
+    def _build(self, spec, gl, use_cache, cache_folder):
+        from dask.distributed import wait
+
+        client, plan = self.client, self.plan
+        workers = sorted(client.scheduler_info().get("workers", {}))
+        # the inputs once, under keys of their own (hash=False: the batch's and rows' convention)
+        [shared_mesh] = client.scatter([self.mesh], broadcast=True, hash=False)
+        self._shared = [shared_mesh]
+        self.states = [client.submit(build_zone, shared_mesh, plan.patch_zone, z, self.settings, self.backend,
+                                     spec, gl=gl, use_cache=use_cache, cache_folder=cache_folder,
+                                     workers=[workers[z % len(workers)]] if workers else None,
+                                     allow_other_workers=True, retries=2, pure=False)
+                       for z in range(plan.count)]
+        wait(self.states)
+        summaries = client.gather([client.submit(ZoneRows.summary, s, retries=2, pure=False)
+                                   for s in self.states])
+        self.coupled = [s["coupled"] for s in summaries]
+        self.colours = colour_classes(self.coupled)
+        cached = True
+        for z, s in enumerate(summaries):
+            elems = plan.elements(self.mesh, z)
+            self.hidden[elems] = s["hidden"]
+            self.rowsum[elems] = s["rowsum"]
+            cached &= bool(s["record"].get("cached"))
+            self.per_zone.append({"name": plan.names[z], "elements": int(len(elems)),
+                                  "seconds": float(s["form_factor_seconds"]), "worker": s["worker"],
+                                  "form_factor_seconds": float(s["form_factor_seconds"]), "solve_seconds": 0.0,
+                                  "bytes": int(s["bytes"]), "rss_bytes": int(s["rss_bytes"]),
+                                  "patches": int(len(plan.patches(z))),
+                                  "sees": [plan.names[w] for w in s["coupled"]]})
+            self.say(f"zone {plan.names[z]}: {len(elems)} elements on {s['worker']}, "
+                     f"{s['form_factor_seconds']:.1f} s, sees {', '.join(plan.names[w] for w in s['coupled']) or 'none'}")
+        first = summaries[0]["record"] if summaries else {}
+        self.record = {"backend": first.get("backend", self.backend), "renderer": first.get("renderer"),
+                       "cached": cached, "zoned": True,
+                       "nnz": int(sum(s["bytes"] for s in summaries)),
+                       "seconds": max((p["form_factor_seconds"] for p in self.per_zone), default=0.0)}
+
+    def solve(self, shot, materials, settings) -> tuple[np.ndarray, np.ndarray, dict, dict]:
+        """(H (ne, C) lux, B (ne, C) lm/m2, the solver's record, the zones' record) of the
+        first shot ``shot`` (``direct``, ``emit_direct``) by block Gauss-Seidel rounds."""
+        client, plan, mesh = self.client, self.plan, self.mesh
+        direct = np.asarray(shot.direct)
+        emit_direct = getattr(shot, "emit_direct", None)
+        C = direct.shape[1]
+        H = np.zeros((mesh.n_elements, C))
+        B = np.zeros((mesh.n_elements, C))
+        values = np.zeros((mesh.n_patches, C))
+        elems = [plan.elements(mesh, z) for z in range(plan.count)]
+        patches = [plan.patches(z) for z in range(plan.count)]
+        rhs = client.scatter([direct[e] for e in elems], hash=False)
+        emits = client.scatter([emit_direct[e] for e in elems], hash=False) if emit_direct is not None \
+            else [None] * plan.count
+        [shared_materials] = client.scatter([materials], broadcast=True, hash=False)
+        flux_prev = None
+        change, rounds, records = 1.0, 0, [None] * plan.count
+        solve_seconds = np.zeros(plan.count)
+        history = []
+        try:
+            while rounds < MAX_ROUNDS:
+                rounds += 1
+                flux = np.zeros(plan.count)
+                for group in self.colours:
+                    [shared_values] = client.scatter([values.copy()], broadcast=True, hash=False)
+                    futures = {z: client.submit(solve_zone, self.states[z], shared_values, rhs[z], emits[z],
+                                                shared_materials, settings, retries=2, pure=False)
+                               for z in group}
+                    for z, fut in futures.items():
+                        res = fut.result()
+                        H[elems[z]], B[elems[z]] = res["H"], res["B"]
+                        values[patches[z]] = res["values"]
+                        flux[z] = res["flux"]
+                        records[z] = res["record"]
+                        solve_seconds[z] += res["seconds"]
+                        fut.release()
+                    shared_values.release()
+                total = float(flux.sum())
+                if flux_prev is not None:
+                    change = exchange_change(flux, flux_prev)
+                history.append(change)
+                self.say(f"exchange round {rounds}: {total:.1f} lm through the openings, change {change:.2e}")
+                flux_prev = flux
+                if change < settings.tolerance:
+                    break
+        finally:
+            for f in [*rhs, *(e for e in emits if e is not None), shared_materials]:
+                f.release()
+        for z in range(plan.count):
+            self.per_zone[z]["solve_seconds"] += float(solve_seconds[z])
+            self.per_zone[z]["seconds"] += float(solve_seconds[z])
+        done = [r for r in records if r is not None]
+        solver = {"method": done[0]["method"] if done else settings.method,
+                  "iterations": int(sum(r["iterations"] for r in done)),
+                  "final_residual": max((r["final_residual"] for r in done), default=0.0),
+                  "error_estimate": max([*(r["error_estimate"] for r in done), change]),
+                  "converged": bool(change < settings.tolerance and all(r["converged"] for r in done)),
+                  "tolerance": settings.tolerance, "sweeps": [int(r["iterations"]) for r in done]}
+        zones = {"count": plan.count, "rounds": rounds, "change": change, "method": plan.method,
+                 "history": history, "converged": bool(change < settings.tolerance),
+                 "exchanged_lm": float(flux_prev.sum()) if flux_prev is not None else 0.0,
+                 "per_zone": [dict(p) for p in self.per_zone]}
+        return H, B, solver, zones
+
+    def release(self):
+        """Let go of the zones' rows on the workers."""
+        for f in [*self.states, *self._shared]:
+            f.release()
+        self.states = []
+
+
+def _worker_name() -> str:
+    """The address of the Dask worker running this, or "local"."""
+    try:
+        from dask.distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return "local"
+
+
+def _rss() -> int:
+    """This process's resident memory, bytes (0 where psutil is missing)."""
+    try:
+        import psutil
+
+        return int(psutil.Process().memory_info().rss)
+    except ImportError:
+        return 0
