@@ -133,8 +133,13 @@ GL_INSTALL_HINT = ("install Mesa's EGL (apt-get install libegl1 libgl1-mesa-dri)
 
 def compute_form_factors(mesh, settings, *, backend: str | None = None, workers: int | None = None,
                          progress: bool = False, gl: str | None = None, client=None,
-                         specular=None) -> FormFactors:
+                         specular=None, elements=None) -> FormFactors:
     """Form factors of every element of ``mesh`` to every patch.
+
+    elements : (k,) int64 or None: the rows of these elements only (a zone's,
+        `radiosity.transport.zones`), against every patch of ``mesh``; the ray-cast rows are
+        seeded by the elements' own indices, so they are the whole scene's rows (but in the seed
+        blocks, `raycast.SEED_BLOCK` elements, that the subset cuts).
 
     backend : "auto" | "hemicube" | "raycast" (default: settings.backend)
     workers : processes (default: the cores); gl : force a GL context kind ("egl", "osmesa")
@@ -155,6 +160,10 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
 
     backend = backend or settings.backend
     start = time.perf_counter()
+    whole = mesh
+    if elements is not None:
+        elements = np.asarray(elements, dtype=np.int64)
+        mesh = element_subset(whole, elements)
     renderer = None
     if backend in ("auto", "hemicube"):
         renderer, kind = probe_renderer() if gl is None else (None, gl)
@@ -201,9 +210,9 @@ def compute_form_factors(mesh, settings, *, backend: str | None = None, workers:
         from radiosity.formfactors.raycast import raycast_rows
 
         indptr, indices, values, back, stats = raycast_rows(
-            mesh, settings.rays, workers=workers, progress=progress, specular=specular,
+            whole, settings.rays, workers=workers, progress=progress, specular=specular,
             max_depth=settings.specular_depth, min_weight=settings.specular_threshold,
-            client=client)
+            client=client, elements=elements)
         renderer = stats.pop("renderer")
         stats.pop("per_row", None)
         matrix = csr_matrix((values, indices, indptr), shape=(mesh.n_elements, mesh.n_patches))

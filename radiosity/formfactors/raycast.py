@@ -116,12 +116,21 @@ class RaycastWorker:
         self.name = f"Embree (embreex), {n_threads} threads"
 
     def samples(self, elems):
-        """Origins and directions (len(elems) * n_rays, 3), one random stream per SEED_BLOCK."""
+        """Origins and directions (len(elems) * n_rays, 3), one random stream per SEED_BLOCK
+        consecutive elements: a block is always drawn whole and the rows asked for picked from
+        it, so a subset of the elements (a zone's, ascending) gets the same rays as the whole
+        mesh's run (whose chunks are whole blocks)."""
         blocks = elems // SEED_BLOCK
         cuts = np.flatnonzero(np.diff(blocks)) + 1
-        parts = [_element_samples(self.mesh, e, self.n_rays,
-                                  np.random.default_rng([self.seed, int(e[0] // SEED_BLOCK)]))
-                 for e in np.split(elems, cuts)]
+        parts = []
+        for e in np.split(elems, cuts):
+            b = int(e[0] // SEED_BLOCK)
+            full = np.arange(b * SEED_BLOCK, min((b + 1) * SEED_BLOCK, self.mesh.n_elements))
+            o, d = _element_samples(self.mesh, full, self.n_rays, np.random.default_rng([self.seed, b]))
+            if len(e) != len(full) or np.any(e != full):
+                pick = ((e - full[0])[:, None] * self.n_rays + np.arange(self.n_rays)).ravel()
+                o, d = o[pick], d[pick]
+            parts.append((o, d))
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def rows(self, elems):
@@ -179,8 +188,9 @@ class RaycastWorker:
 
 
 def raycast_rows(mesh, n_rays, *, workers=1, progress=False, seed=0, specular=None,
-                 max_depth=8, min_weight=1e-3, client=None):
-    """(indptr, indices, values, back, stats) of ray-cast rows for every element of ``mesh``.
+                 max_depth=8, min_weight=1e-3, client=None, elements=None):
+    """(indptr, indices, values, back, stats) of ray-cast rows for every element of ``mesh``
+    (or for ``elements`` (k,) int64 only, in their order, seeded as in the whole mesh).
 
     n_rays : rays per element; workers : Embree threads (in this process).
     specular : radiosity.scene.materials.SpecularPatches or None: with mirrors or panes in the scene,
@@ -193,12 +203,13 @@ def raycast_rows(mesh, n_rays, *, workers=1, progress=False, seed=0, specular=No
 
     args = (mesh, n_rays, workers if client is None else None, seed, specular, max_depth, min_weight)
     # in this process Embree's threads do the splitting: one row computer, no pool
-    out = run_rows(RaycastWorker, args, (np.arange(mesh.n_elements, dtype=np.int64),), workers=1,
+    rows = np.arange(mesh.n_elements, dtype=np.int64) if elements is None else np.asarray(elements, np.int64)
+    out = run_rows(RaycastWorker, args, (rows,), workers=1,
                    progress=progress, label="rays", client=client, align=SEED_BLOCK)
     stats = out[4]
     t_trace = float(stats.pop("trace_seconds", 0.0)) or stats["busy_seconds"]
     stats["trace_seconds"] = t_trace
-    stats["mrays_per_second"] = mesh.n_elements * n_rays / t_trace / 1e6 if t_trace > 0 else 0.0
+    stats["mrays_per_second"] = len(rows) * n_rays / t_trace / 1e6 if t_trace > 0 else 0.0
     if client is None:
         stats["rows_ran_on"] = {"where": "local", "processes": 1, "threads": workers}
     return out

@@ -11,6 +11,8 @@ back-face fraction (ne,), hidden (ne,) bool) and the summary's "form_factors" re
 
 from __future__ import annotations
 
+import numpy as np
+
 from radiosity.formfactors import FormFactors, choose_backend, compute_form_factors, probe_renderer
 from radiosity.formfactors import cache as ff_cache
 
@@ -25,16 +27,27 @@ def resolve_backend(backend: str, gl: str | None = None) -> str:
 
 
 def form_factors(mesh, settings, *, backend: str, specular=None, use_cache: bool = True, cache_folder=None,
-                 workers=None, progress: bool = False, gl=None, client=None) -> tuple[FormFactors, dict]:
+                 workers=None, progress: bool = False, gl=None, client=None,
+                 elements=None) -> tuple[FormFactors, dict]:
     """(FormFactors of ``mesh``, the summary's "form_factors" record: backend, renderer,
     cached, cache_key and the computation's counters). ``backend``: a resolved one
-    (`resolve_backend`); use_cache False: neither read nor write the cache."""
-    key = ff_cache.cache_key(mesh, backend, settings, specular)
+    (`resolve_backend`); use_cache False: neither read nor write the cache; ``elements`` (k,)
+    int64: those elements' rows only (`compute_form_factors`), cached under a key of their own."""
+    if elements is None:
+        key = ff_cache.cache_key(mesh, backend, settings, specular)
+    else:  # a zone's rows: its elements (seeded by their indices in the whole mesh) to every patch
+        import hashlib
+
+        from radiosity.formfactors import element_subset
+
+        elements = np.asarray(elements, dtype=np.int64)
+        sub = ff_cache.cache_key(element_subset(mesh, elements), backend, settings, specular)
+        key = hashlib.sha256(sub.encode() + elements.tobytes()).hexdigest()
     ff = ff_cache.load(key, cache_folder) if use_cache else None
     cached = ff is not None
     if ff is None:
         ff = compute_form_factors(mesh, settings, backend=backend, workers=workers, progress=progress, gl=gl,
-                                  client=client, specular=specular)
+                                  client=client, specular=specular, elements=elements)
         if use_cache:
             ff_cache.store(key, ff, cache_folder)
     record = {"backend": ff.backend, "renderer": ff.renderer, "cached": cached, "cache_key": key,

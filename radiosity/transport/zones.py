@@ -97,14 +97,14 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
     """Zone ``zone``'s rows (its elements against every patch, the whole scene's geometry as
     the occluders), computed or read from the form-factor cache, kept as a `ZoneRows`. Runs on
     a worker; ``patch_zone`` (np,) int64 is the `ZonePlan`'s."""
-    from radiosity.formfactors import FormFactors, element_subset
+    from radiosity.formfactors import FormFactors
     from radiosity.formfactors.stage import form_factors
 
     t0 = time.perf_counter()
     elems = np.flatnonzero(patch_zone[mesh.elem_patch] == zone)
     patches = np.flatnonzero(patch_zone == zone)
-    ff, record = form_factors(element_subset(mesh, elems), settings, backend=backend, specular=spec,
-                              use_cache=use_cache, cache_folder=cache_folder, workers=1, gl=gl)
+    ff, record = form_factors(mesh, settings, backend=backend, specular=spec, use_cache=use_cache,
+                              cache_folder=cache_folder, workers=1, gl=gl, elements=elems)
     F = ff.matrix.tocsr()
     own = np.zeros(mesh.n_patches, dtype=bool)
     own[patches] = True
