@@ -137,7 +137,8 @@ def main():
         gx0 = max(x0, 1.8) if name == "living" else x0 + 0.5  # clear of the flight
         lines += ["[[grids]]", f'name = "{name}"', f"origin = [{gx0:g}, {y0 + 0.5:g}, {storey * (H + SLAB) + 0.8:g}]",
                   f"u = [{x1 - 0.5 - gx0:g}, 0, 0]", f"v = [0, {y1 - y0 - 1.0:g}, 0]", "spacing = 0.25", ""]
-    lines += ["[solve]", 'preset = "draft"', 'zones = "auto"', ""]
+    lines += ["[solve]", 'preset = "draft"', "tolerance = 1e-5  # both the whole solve and the zones converged: compared to 0.5 %",
+              'zones = "auto"', ""]
     (Path(__file__).parent / "scene.toml").write_text("\n".join(lines))
 
 
