@@ -202,6 +202,7 @@ def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, sa
     summary = solve_record.summary(scene, _plain(settings), mesh, zoned, zoned.record, solver, balance, plan, shot,
                                    None, flux, timer.stages, daylight_solve=daylight_radiosity is not None)
     summary["zones"] = zones
+    summary["stages"]["ran"].insert(1, "zones")
     if settings.subdivision_threshold > 0:
         summary["stages"]["skipped"]["adaptive"] = "a zoned solve meshes uniformly (zones = \"none\" refines)"
     sol = solve_record.solved(mesh, zoned, materials, H, B, direct, caustic, summary=summary, maps=shot.maps,

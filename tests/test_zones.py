@@ -170,3 +170,49 @@ def test_sample_building_zoned_on_two_workers_within_half_a_percent(tmp_path):
         ez = (w * a["irradiance"][sel, 1]).sum() / w.sum()
         ew = (w * b["irradiance"][sel, 1]).sum() / w.sum()
         assert abs(ez - ew) <= 5e-3 * ew, (int(s), ez, ew)
+
+
+def _kill_this_worker():
+    import os
+
+    os._exit(1)
+
+
+def test_a_worker_lost_between_rounds_is_replaced(write_scene):
+    """The worker holding a zone's rows dies between two solves: the scheduler recomputes the
+    zone's rows on another worker from the task's inputs and the round's tasks are retried; the
+    answer is the one before (the rows are deterministic), not an error and not a hang."""
+    from dask.distributed import Client
+
+    from radiosity.batch import local_cluster
+    from radiosity.mesh.build import build_mesh
+    from radiosity.mesh.zones import named_zones
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene.load import load_scene
+    from radiosity.transport.system import Shot, scene_materials
+    from radiosity.transport.zones import ZonedSolve
+
+    scene = load_scene(write_scene(two_rooms() + _by_hand()))
+    settings = scene_settings(scene)
+    mesh = build_mesh(scene, settings.max_patch_area, settings.max_element_area)
+    plan = named_zones(scene, mesh)
+    lit = np.array([scene.surfaces[i].label.startswith("lit") for i in mesh.elem_surface])
+    shot = Shot(direct=np.where(lit[:, None], 100.0, 0.0) * np.ones((1, 3)))
+    materials = scene_materials(scene.materials)
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        zoned = ZonedSolve(client, mesh, plan, settings, "raycast", None, use_cache=False)
+        H1 = zoned.solve(shot, materials, settings)[0]
+        homes = client.who_has(zoned.states)
+        assert all(len(homes[f.key]) == 1 for f in zoned.states)  # each zone's rows on one worker only
+        victim = homes[zoned.states[1].key][0]
+        try:
+            client.run(_kill_this_worker, workers=[victim])
+        except Exception:  # the worker's connection drops as it dies
+            pass
+        H2, _, _, record = zoned.solve(shot, materials, settings)
+        rebuilt = client.who_has(zoned.states)[zoned.states[1].key]
+        zoned.release()
+    assert victim not in rebuilt  # zone 1's rows were rebuilt on another worker
+    assert record["change"] < settings.tolerance
+    assert np.allclose(H2, H1, rtol=1e-9, atol=0.0)
+    assert H1[~lit].max() > 0  # the dark room's light came through the door

@@ -52,7 +52,9 @@ class ZoneRows:
     operator for the solve seam (F_zz (k, m) float32 CSR, hidden (k,) bool); outside : F_zw
     (k, np) float32 CSR, the columns of the other zones' patches (zero in its own); rowsum (k,):
     its rows' sums over every patch (the energy balance's escaped light); coupled : the zones
-    whose patches it sees; stats : form-factor seconds, bytes, worker, rss_bytes, record.
+    whose patches it sees; stats : form-factor seconds, bytes (its rows' CSR arrays), worker,
+    rss_bytes (the worker process's resident memory after the build) and rss_growth_bytes (what
+    the build added to it), the form-factor stage's record.
     """
 
     zone: int
@@ -100,7 +102,7 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
     from radiosity.formfactors import FormFactors
     from radiosity.formfactors.stage import form_factors
 
-    t0 = time.perf_counter()
+    t0, rss0 = time.perf_counter(), _rss()
     elems = np.flatnonzero(patch_zone[mesh.elem_patch] == zone)
     patches = np.flatnonzero(patch_zone == zone)
     ff, record = form_factors(mesh, settings, backend=backend, specular=spec, use_cache=use_cache,
@@ -121,7 +123,7 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
                          renderer=ff.renderer, stats={})
     nbytes = sum(int(a.nbytes) for M in (F_zz, outside) for a in (M.data, M.indices, M.indptr))
     stats = {"form_factor_seconds": time.perf_counter() - t0, "bytes": nbytes,
-             "worker": _worker_name(), "rss_bytes": _rss(), "record": record}
+             "worker": _worker_name(), "rss_bytes": _rss(), "rss_growth_bytes": _rss() - rss0, "record": record}
     return ZoneRows(zone=zone, elems=elems, patches=patches, mesh=sub_mesh(mesh, elems, patches), ff=sub_ff,
                     outside=outside, rowsum=rowsum, coupled=coupled, stats=stats)
 
@@ -220,14 +222,16 @@ class ZonedSolve:
         # the inputs once, under keys of their own (hash=False: the batch's and rows' convention)
         [shared_mesh] = client.scatter([self.mesh], broadcast=True, hash=False)
         self._shared = [shared_mesh]
+        # each zone has a home worker, which builds its rows and runs its rounds (the tasks are
+        # pinned there, loosely: a lost home's zone goes to another worker, rebuilt from lineage)
+        self.home = [workers[z % len(workers)] if workers else None for z in range(plan.count)]
         self.states = [client.submit(build_zone, shared_mesh, plan.patch_zone, z, self.settings, self.backend,
                                      spec, gl=gl, use_cache=use_cache, cache_folder=cache_folder,
-                                     workers=[workers[z % len(workers)]] if workers else None,
-                                     allow_other_workers=True, retries=2, pure=False)
+                                     **self._pin(z), retries=2, pure=False)
                        for z in range(plan.count)]
         wait(self.states)
-        summaries = client.gather([client.submit(ZoneRows.summary, s, retries=2, pure=False)
-                                   for s in self.states])
+        summaries = client.gather([client.submit(ZoneRows.summary, s, **self._pin(z), retries=2, pure=False)
+                                   for z, s in enumerate(self.states)])
         self.coupled = [s["coupled"] for s in summaries]
         self.colours = colour_classes(self.coupled)
         cached = True
@@ -240,6 +244,7 @@ class ZonedSolve:
                                   "seconds": float(s["form_factor_seconds"]), "worker": s["worker"],
                                   "form_factor_seconds": float(s["form_factor_seconds"]), "solve_seconds": 0.0,
                                   "bytes": int(s["bytes"]), "rss_bytes": int(s["rss_bytes"]),
+                                  "rss_growth_bytes": int(s["rss_growth_bytes"]),
                                   "patches": int(len(plan.patches(z))),
                                   "sees": [plan.names[w] for w in s["coupled"]]})
             self.say(f"zone {plan.names[z]}: {len(elems)} elements on {s['worker']}, "
@@ -247,8 +252,20 @@ class ZonedSolve:
         first = summaries[0]["record"] if summaries else {}
         self.record = {"backend": first.get("backend", self.backend), "renderer": first.get("renderer"),
                        "cached": cached, "zoned": True,
-                       "nnz": int(sum(s["bytes"] for s in summaries)),
+                       "bytes": int(sum(s["bytes"] for s in summaries)),
                        "seconds": max((p["form_factor_seconds"] for p in self.per_zone), default=0.0)}
+
+    def _pin(self, z: int) -> dict:
+        """submit()'s placement of zone ``z``'s tasks: on its home worker while that lives."""
+        alive = self.client.scheduler_info().get("workers", {})
+        if self.home[z] is None or self.home[z] not in alive:
+            return {}
+        return {"workers": [self.home[z]], "allow_other_workers": True}
+
+    def _where(self, z: int) -> dict:
+        """scatter()'s placement of zone ``z``'s data: its home worker while that lives."""
+        pin = self._pin(z)
+        return {"workers": pin["workers"]} if pin else {}
 
     def solve(self, shot, materials, settings) -> tuple[np.ndarray, np.ndarray, dict, dict]:
         """(H (ne, C) lux, B (ne, C) lm/m2, the solver's record, the zones' record) of the
@@ -262,9 +279,10 @@ class ZonedSolve:
         values = np.zeros((mesh.n_patches, C))
         elems = [plan.elements(mesh, z) for z in range(plan.count)]
         patches = [plan.patches(z) for z in range(plan.count)]
-        rhs = client.scatter([direct[e] for e in elems], hash=False)
-        emits = client.scatter([emit_direct[e] for e in elems], hash=False) if emit_direct is not None \
-            else [None] * plan.count
+        # each zone's first shot to its home worker only (a zone's data never leaves its worker)
+        rhs = [client.scatter(direct[e], hash=False, **self._where(z)) for z, e in enumerate(elems)]
+        emits = [client.scatter(emit_direct[e], hash=False, **self._where(z)) if emit_direct is not None else None
+                 for z, e in enumerate(elems)]
         [shared_materials] = client.scatter([materials], broadcast=True, hash=False)
         flux_prev = None
         change, rounds, records = 1.0, 0, [None] * plan.count
@@ -277,7 +295,8 @@ class ZonedSolve:
                 for group in self.colours:
                     [shared_values] = client.scatter([values.copy()], broadcast=True, hash=False)
                     futures = {z: client.submit(solve_zone, self.states[z], shared_values, rhs[z], emits[z],
-                                                shared_materials, settings, retries=2, pure=False)
+                                                shared_materials, settings, **self._pin(z), retries=2,
+                                                pure=False)
                                for z in group}
                     for z, fut in futures.items():
                         res = fut.result()
@@ -286,6 +305,7 @@ class ZonedSolve:
                         flux[z] = res["flux"]
                         records[z] = res["record"]
                         solve_seconds[z] += res["seconds"]
+                        self.per_zone[z]["worker"] = res["worker"]  # where it runs now (a lost home's moved)
                         fut.release()
                     shared_values.release()
                 total = float(flux.sum())
