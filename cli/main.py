@@ -125,10 +125,12 @@ def _solver_options(p):
     p.add_argument("--rays", type=int, help="rays per element and per sensor point")
     p.add_argument("--subdivision-threshold", type=float, metavar="T",
                    help="adaptive substructuring threshold (relative luminance step); 0 = off")
-    p.add_argument("--workers", type=int, help="processes for the form factors (default: cores)")
+    p.add_argument("--workers", type=int, help="processes for the form factors (default: cores); with "
+                   "[solve] zones or [[zones]], the LocalCluster's workers (default: one per zone, at most the cores)")
     p.add_argument("--scheduler", help="split the form-factor rows (hemicube, ray-cast and adaptive) "
                    "over an existing Dask cluster (tcp://host:8786); each worker makes its own GL "
-                   "context or Embree scene; summary.json names where they ran")
+                   "context or Embree scene; summary.json names where they ran); with [solve] zones or "
+                   "[[zones]], the zones go to its workers")
     p.add_argument("--no-cache", action="store_true",
                    help="neither read nor write the caches (form factors, direct light); "
                    "analyze also solves afresh instead of reusing OUT's solution")

@@ -18,6 +18,11 @@ inputs and outputs (arrays with shapes and units).
 11. `radiosity.transport.system.energy_balance`; `radiosity.results.solve_record`: the
     `Solution` and its summary.
 
+With ``[solve] zones`` ("auto") or ``[[zones]]``, stages 5 to 11 run zone by zone
+(`_solve_zoned`): the zones (`radiosity.mesh.zones.plan_zones`), each zone's rows on a Dask
+worker and the exchange rounds (`radiosity.transport.zones.ZonedSolve`), the first shot on the
+whole mesh between the two.
+
 `analyze_scene`: the solve (or OUT's solution of the same scene and settings), the scene's
 envelope once (`radiosity.mesh.envelope.scene_envelope`), the grids of every kind and the
 standards' keys (`radiosity.results.standards.StandardsRun`, one `radiosity.transport.points
