@@ -173,17 +173,7 @@ def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, sa
     with timer.stage("zones"):
         zplan = plan_zones(scene, mesh, settings.zones)
     say(f"zones: {zplan.count} ({zplan.method}): {', '.join(zplan.names)}")
-    cluster = None
-    if client is None:
-        from dask.distributed import Client
-
-        from radiosity.batch import local_cluster
-
-        cluster = local_cluster(workers or max(1, min(zplan.count, os.cpu_count() or 1)))
-        dask_client = Client(cluster)
-    else:
-        dask_client = client
-    try:
+    with _zone_client(client, workers or max(1, min(zplan.count, os.cpu_count() or 1))) as dask_client:
         with timer.stage("form_factors"):
             zoned = ZonedSolve(dask_client, mesh, zplan, settings, backend, spec, gl=gl, use_cache=use_cache,
                                cache_folder=cache_folder, say=say)
@@ -197,10 +187,6 @@ def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, sa
             with timer.stage("daylight_solve"):
                 daylight_radiosity = zoned.solve(shot.daylight_only(), materials.dark(), settings)[1]
         zoned.release()
-    finally:
-        if cluster is not None:
-            dask_client.close()
-            cluster.close()
     balance = system.energy_balance(mesh, zoned, shot.direct, materials, H, B)
     direct, caustic, flux = first_shot.solution_parts(shot, mesh, zoned.hidden, plan)
     say(f"solved in {zones['rounds']} exchange rounds, change {zones['change']:.2e}")
@@ -215,6 +201,28 @@ def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, sa
     if plan.trace is not None:
         sol.outputs["caustics.vtp"] = caustics_writer(plan.trace, plan.beam_sources)
     return sol
+
+
+@contextmanager
+def _zone_client(client, workers: int):
+    """The Dask client the zones run on: ``client`` (``--scheduler``); inside a Dask task (a
+    scene of `radiosity batch`), that task's own cluster (a worker client: the task secedes
+    while its zones run); else a LocalCluster of ``workers`` processes, closed afterwards."""
+    if client is not None:
+        yield client
+        return
+    from dask.distributed import Client, get_worker, worker_client
+
+    try:
+        get_worker()
+    except ValueError:  # not in a Dask task
+        from radiosity.batch import local_cluster
+
+        with local_cluster(workers) as cluster, Client(cluster) as own:
+            yield own
+        return
+    with worker_client() as inner:
+        yield inner
 
 
 def scene_digest(scene) -> str:
