@@ -56,17 +56,6 @@ def _out_names(scenes: list) -> list:
     return names
 
 
-def local_cluster(n: int):
-    """A LocalCluster of ``n`` single-threaded worker processes: one scene (or zone) per worker
-    process, one thread each, numba and llvmpipe kept from running their own thread pools on top
-    (the cores are already shared out by the workers). The batch's and the zoned solve's."""
-    from dask.distributed import LocalCluster
-
-    single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-    return LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True,
-                        dashboard_address=None, env=single)
-
-
 def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | None = None,
               preset: str | None = None, progress: bool = True) -> list:
     """Analyse ``scenes`` on a Dask cluster; writes OUT/batch.csv and returns its rows."""
@@ -81,6 +70,8 @@ def run_batch(scenes, out_dir, *, workers: int | None = None, scheduler: str | N
         client = Client(scheduler)
     else:
         import os
+
+        from radiosity.pipeline import local_cluster
 
         cluster = local_cluster(workers or max(1, min(len(scenes), os.cpu_count() or 1)))
         client = Client(cluster)

@@ -203,6 +203,17 @@ def _solve_zoned(scene, settings: Settings, mesh, spec, plan, backend, timer, sa
     return sol
 
 
+def local_cluster(n: int):
+    """A LocalCluster of ``n`` single-threaded worker processes: one scene (or zone) per worker
+    process, one thread each, numba and llvmpipe kept from running their own thread pools on top
+    (the cores are already shared out by the workers). `radiosity batch`'s and the zoned solve's."""
+    from dask.distributed import LocalCluster
+
+    single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    return LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True,
+                        dashboard_address=None, env=single)
+
+
 @contextmanager
 def _zone_client(client, workers: int):
     """The Dask client the zones run on: ``client`` (``--scheduler``); inside a Dask task (a
@@ -216,8 +227,6 @@ def _zone_client(client, workers: int):
     try:
         get_worker()
     except ValueError:  # not in a Dask task
-        from radiosity.batch import local_cluster
-
         with local_cluster(workers) as cluster, Client(cluster) as own:
             yield own
         return

@@ -184,7 +184,7 @@ def test_a_worker_lost_between_rounds_is_replaced(write_scene):
     answer is the one before (the rows are deterministic), not an error and not a hang."""
     from dask.distributed import Client
 
-    from radiosity.batch import local_cluster
+    from radiosity.pipeline import local_cluster
     from radiosity.mesh.build import build_mesh
     from radiosity.mesh.zones import named_zones
     from radiosity.pipeline import scene_settings

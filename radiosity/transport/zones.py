@@ -225,10 +225,8 @@ class ZonedSolve:
         # each zone has a home worker, which builds its rows and runs its rounds (the tasks are
         # pinned there, loosely: a lost home's zone goes to another worker, rebuilt from lineage)
         self.home = [workers[z % len(workers)] if workers else None for z in range(plan.count)]
-        self.states = [client.submit(build_zone, shared_mesh, plan.patch_zone, z, self.settings, self.backend,
-                                     spec, gl=gl, use_cache=use_cache, cache_folder=cache_folder,
-                                     **self._pin(z), retries=2, pure=False)
-                       for z in range(plan.count)]
+        self._build_args = (spec, gl, use_cache, cache_folder)
+        self.states = [self._submit_build(z) for z in range(plan.count)]
         wait(self.states)
         summaries = client.gather([client.submit(ZoneRows.summary, s, **self._pin(z), retries=2, pure=False)
                                    for z, s in enumerate(self.states)])
@@ -255,17 +253,55 @@ class ZonedSolve:
                        "bytes": int(sum(s["bytes"] for s in summaries)),
                        "seconds": max((p["form_factor_seconds"] for p in self.per_zone), default=0.0)}
 
+    def _submit_build(self, z: int):
+        """Zone ``z``'s `build_zone` task, on its home worker."""
+        spec, gl, use_cache, cache_folder = self._build_args
+        return self.client.submit(build_zone, self._shared[0], self.plan.patch_zone, z, self.settings,
+                                  self.backend, spec, gl=gl, use_cache=use_cache, cache_folder=cache_folder,
+                                  **self._pin(z), retries=2, pure=False)
+
+    def _rebuild(self, z: int):
+        """Zone ``z``'s rows again, after its worker and what it held were lost beyond what the
+        scheduler recovers (a cancelled task, "lost dependencies"): the mesh scattered afresh to
+        the workers alive and the zone built on one of them."""
+        from dask.distributed import Future
+
+        alive = self.client.scheduler_info().get("workers", {})
+        workers = sorted(alive)
+        if self.home[z] not in alive and workers:
+            self.home[z] = workers[z % len(workers)]
+        old = self._shared[0]
+        [self._shared[0]] = self.client.scatter([self.mesh], broadcast=True, hash=False)
+        if isinstance(old, Future):
+            old.release()
+        self.states[z].release()
+        self.states[z] = self._submit_build(z)
+
+    def _round_result(self, z: int, future, resubmit):
+        """The result of zone ``z``'s round task; where the task was cancelled or its worker
+        killed (its rows lost with it), the zone is rebuilt and the task run again, twice at
+        most."""
+        from concurrent.futures import CancelledError
+
+        from dask.distributed import KilledWorker
+
+        for attempt in range(3):
+            try:
+                return future.result()
+            except (CancelledError, KilledWorker):
+                if attempt == 2:
+                    raise
+                self.say(f"zone {self.plan.names[z]}: its worker was lost; rebuilding its rows")
+                self._rebuild(z)
+                future = resubmit()
+        raise AssertionError("unreachable")
+
     def _pin(self, z: int) -> dict:
         """submit()'s placement of zone ``z``'s tasks: on its home worker while that lives."""
         alive = self.client.scheduler_info().get("workers", {})
         if self.home[z] is None or self.home[z] not in alive:
             return {}
         return {"workers": [self.home[z]], "allow_other_workers": True}
-
-    def _where(self, z: int) -> dict:
-        """scatter()'s placement of zone ``z``'s data: its home worker while that lives."""
-        pin = self._pin(z)
-        return {"workers": pin["workers"]} if pin else {}
 
     def solve(self, shot, materials, settings) -> tuple[np.ndarray, np.ndarray, dict, dict]:
         """(H (ne, C) lux, B (ne, C) lm/m2, the solver's record, the zones' record) of the
@@ -279,46 +315,41 @@ class ZonedSolve:
         values = np.zeros((mesh.n_patches, C))
         elems = [plan.elements(mesh, z) for z in range(plan.count)]
         patches = [plan.patches(z) for z in range(plan.count)]
-        # each zone's first shot to its home worker only (a zone's data never leaves its worker)
-        rhs = [client.scatter(direct[e], hash=False, **self._where(z)) for z, e in enumerate(elems)]
-        emits = [client.scatter(emit_direct[e], hash=False, **self._where(z)) if emit_direct is not None else None
-                 for z, e in enumerate(elems)]
-        [shared_materials] = client.scatter([materials], broadcast=True, hash=False)
+        # a zone's first shot and a round's values go in its task's arguments, not scattered:
+        # a task can be rerun from its arguments where a worker's scattered data dies with it
+        rhs = [direct[e] for e in elems]
+        emits = [emit_direct[e] if emit_direct is not None else None for e in elems]
         flux_prev = None
         change, rounds, records = 1.0, 0, [None] * plan.count
         solve_seconds = np.zeros(plan.count)
         history = []
-        try:
-            while rounds < MAX_ROUNDS:
-                rounds += 1
-                flux = np.zeros(plan.count)
-                for group in self.colours:
-                    [shared_values] = client.scatter([values.copy()], broadcast=True, hash=False)
-                    futures = {z: client.submit(solve_zone, self.states[z], shared_values, rhs[z], emits[z],
-                                                shared_materials, settings, **self._pin(z), retries=2,
-                                                pure=False)
-                               for z in group}
-                    for z, fut in futures.items():
-                        res = fut.result()
-                        H[elems[z]], B[elems[z]] = res["H"], res["B"]
-                        values[patches[z]] = res["values"]
-                        flux[z] = res["flux"]
-                        records[z] = res["record"]
-                        solve_seconds[z] += res["seconds"]
-                        self.per_zone[z]["worker"] = res["worker"]  # where it runs now (a lost home's moved)
-                        fut.release()
-                    shared_values.release()
-                total = float(flux.sum())
-                if flux_prev is not None:
-                    change = exchange_change(flux, flux_prev)
-                history.append(change)
-                self.say(f"exchange round {rounds}: {total:.1f} lm through the openings, change {change:.2e}")
-                flux_prev = flux
-                if change < settings.tolerance:
-                    break
-        finally:
-            for f in [*rhs, *(e for e in emits if e is not None), shared_materials]:
-                f.release()
+        while rounds < MAX_ROUNDS:
+            rounds += 1
+            flux = np.zeros(plan.count)
+            for group in self.colours:
+                sent = values.copy()
+                futures = {z: client.submit(solve_zone, self.states[z], sent, rhs[z], emits[z], materials,
+                                            settings, **self._pin(z), retries=2, pure=False)
+                           for z in group}
+                for z, fut in futures.items():
+                    res = self._round_result(z, fut, lambda z=z: client.submit(
+                        solve_zone, self.states[z], sent, rhs[z], emits[z], materials, settings, **self._pin(z),
+                        retries=2, pure=False))
+                    H[elems[z]], B[elems[z]] = res["H"], res["B"]
+                    values[patches[z]] = res["values"]
+                    flux[z] = res["flux"]
+                    records[z] = res["record"]
+                    solve_seconds[z] += res["seconds"]
+                    self.per_zone[z]["worker"] = res["worker"]  # where it runs now (a lost home's moved)
+                    fut.release()
+            total = float(flux.sum())
+            if flux_prev is not None:
+                change = exchange_change(flux, flux_prev)
+            history.append(change)
+            self.say(f"exchange round {rounds}: {total:.1f} lm through the openings, change {change:.2e}")
+            flux_prev = flux
+            if change < settings.tolerance:
+                break
         for z in range(plan.count):
             self.per_zone[z]["solve_seconds"] += float(solve_seconds[z])
             self.per_zone[z]["seconds"] += float(solve_seconds[z])
