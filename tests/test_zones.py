@@ -89,7 +89,7 @@ def test_auto_zones_split_two_rooms_at_the_door(write_scene):
 
 def test_two_rooms_through_a_door_zoned_against_whole(write_scene):
     """Zoned on two workers (zones by hand) against the whole scene in one process: each
-    element's irradiance within 0.1 % (the rounds stop at a 1e-6 change; measured 5e-5 at the
+    element's irradiance within 0.1 % (the rounds stop at a 1e-6 change; measured 7.4e-6 at the
     worst element), and the dark room, lit only through the door, within 0.1 % on average and
     at its worst element; its light is real (more than 1 % of the lit room's)."""
     from radiosity.pipeline import scene_settings, solve_scene
@@ -216,3 +216,23 @@ def test_a_worker_lost_between_rounds_is_replaced(write_scene):
     assert record["change"] < settings.tolerance
     assert np.allclose(H2, H1, rtol=1e-9, atol=0.0)
     assert H1[~lit].max() > 0  # the dark room's light came through the door
+
+
+def test_glazed_door_and_mirror_zoned_against_whole():
+    """sample_rooms/corridor_mirror: a corridor with a mirror wall, a glazed door into a lobby.
+    The auto zones part at the pane (a glazed partition is a surface), the light through it and
+    by way of the mirror is exchanged (the mirror's value rescaled as its unknown is): each
+    element within 0.1 % of the whole (measured 3.6e-7)."""
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.scene.load import load_scene
+
+    scene = load_scene(ROOT / "sample_rooms" / "corridor_mirror" / "scene.toml")
+    whole = solve_scene(scene, scene_settings(scene, preset="draft", tolerance=1e-6, zones="none"), workers=1,
+                        use_cache=False)
+    zoned = solve_scene(scene, scene_settings(scene, preset="draft", tolerance=1e-6, zones="auto"), workers=2,
+                        use_cache=False)
+    z = zoned.summary["zones"]
+    assert z["count"] == 2 and z["exchanged_lm"] > 0
+    vis = ~whole.hidden
+    rel = np.abs(zoned.irradiance[vis, 1] - whole.irradiance[vis, 1]) / whole.irradiance[vis, 1]
+    assert rel.max() < 1e-3, rel.max()

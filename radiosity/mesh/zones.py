@@ -37,6 +37,8 @@ import numpy as np
 OPENING_HALF_WIDTH = 0.6
 #: the voxel edge of the auto zones, metres, unless the scene needs coarser ones
 VOXEL = 0.1
+#: metres: how far a patch with solid voxels in front of it looks for the room it faces
+FRONT_SEARCH = 1.0
 #: the most voxels the auto zones make (int32 labels and float64 distances: about 60 MB)
 MAX_VOXELS = 4_000_000
 
@@ -153,7 +155,9 @@ def _grow(seeds: np.ndarray, free: np.ndarray) -> np.ndarray:
 
 def _patch_labels(mesh, labels: np.ndarray, origin: np.ndarray, h: float) -> np.ndarray:
     """(np,) the label of the free voxel in front of each patch (its centroid stepped 1.5, 2.5,
-    ... voxels along its normal); a patch with none there takes the nearest labelled voxel's."""
+    ... voxels along its normal); a patch with none there (a threshold under a glazed door's
+    pane) takes the nearest labelled voxel's in front of it (within `FRONT_SEARCH`), else the
+    nearest labelled voxel's."""
     from scipy import ndimage
 
     shape = np.array(labels.shape)
@@ -165,6 +169,19 @@ def _patch_labels(mesh, labels: np.ndarray, origin: np.ndarray, h: float) -> np.
         p = mesh.patch_centroid[todo] + (1.5 + k) * h * mesh.patch_normal[todo]
         ijk = np.clip(np.floor((p - origin) / h).astype(np.int64), 0, shape - 1)
         out[todo] = labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
+    todo = np.flatnonzero(out == 0)
+    reach = int(np.ceil(FRONT_SEARCH / h))
+    offsets = np.stack(np.meshgrid(*[np.arange(-reach, reach + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    for i in todo:  # the nearest labelled voxel in front of the patch (its normal's half-space)
+        c = (mesh.patch_centroid[i] - origin) / h
+        ijk = np.floor(c).astype(np.int64) + offsets
+        ijk = ijk[np.all((ijk >= 0) & (ijk < shape), axis=1)]
+        lab = labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
+        d = (ijk + 0.5 - c) @ mesh.patch_normal[i]
+        ok = (lab > 0) & (d > 0)
+        if ok.any():
+            dist = np.linalg.norm(ijk[ok] + 0.5 - c, axis=1)
+            out[i] = lab[ok][np.argmin(dist)]
     todo = np.flatnonzero(out == 0)
     if len(todo):
         _, nearest = ndimage.distance_transform_edt(labels == 0, return_indices=True)
