@@ -99,6 +99,8 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
     """Zone ``zone``'s rows (its elements against every patch, the whole scene's geometry as
     the occluders), computed or read from the form-factor cache, kept as a `ZoneRows`. Runs on
     a worker; ``patch_zone`` (np,) int64 is the `ZonePlan`'s."""
+    from scipy.sparse import csr_matrix
+
     from radiosity.formfactors import FormFactors
     from radiosity.formfactors.stage import form_factors
 
@@ -112,8 +114,6 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
     own[patches] = True
     cols = F.tocoo()
     inside = own[cols.col]
-    from scipy.sparse import csr_matrix
-
     F_zz = csr_matrix(F[:, patches], dtype=np.float32)
     outside = csr_matrix((cols.data[~inside], (cols.row[~inside], cols.col[~inside])), shape=F.shape,
                          dtype=np.float32)
