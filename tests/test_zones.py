@@ -236,3 +236,24 @@ def test_glazed_door_and_mirror_zoned_against_whole():
     vis = ~whole.hidden
     rel = np.abs(zoned.irradiance[vis, 1] - whole.irradiance[vis, 1]) / whole.irradiance[vis, 1]
     assert rel.max() < 1e-3, rel.max()
+
+
+def test_zones_on_an_existing_cluster_by_scheduler(write_scene, tmp_path):
+    """`radiosity solve --scheduler tcp://...`: the zones run on that cluster's workers (the
+    summary names them) and the answer is the LocalCluster's."""
+    from dask.distributed import Client
+
+    from radiosity.pipeline import local_cluster
+
+    path = write_scene(two_rooms() + _by_hand())
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        workers = set(client.scheduler_info()["workers"])
+        r = run_cli("solve", path, "-o", tmp_path / "remote", "--scheduler", cluster.scheduler_address, "-q",
+                    "--no-cache")
+        assert r.returncode == 0, r.stderr
+    r = run_cli("solve", path, "-o", tmp_path / "local", "--workers", "2", "-q", "--no-cache")
+    assert r.returncode == 0, r.stderr
+    remote = json.loads((tmp_path / "remote" / "summary.json").read_text())["zones"]
+    assert {p["worker"] for p in remote["per_zone"]} <= workers
+    a, b = np.load(tmp_path / "remote" / "solution.npz"), np.load(tmp_path / "local" / "solution.npz")
+    assert np.allclose(a["irradiance"], b["irradiance"], rtol=1e-9, atol=0.0)
