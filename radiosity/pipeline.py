@@ -12,6 +12,8 @@ inputs and outputs (arrays with shapes and units).
 the daylight's own first shot, for the daylight factors, where the scene has other light too);
 the energy balance (`transport.system.energy_balance`); the Solution, its summary (`results.solve_record`).
 
+Zoned (``[solve] zones``, ``[[zones]]``): from the form factors on, `radiosity.zoning.solve_zoned`.
+
 `analyze_scene`: the solve (or OUT's solution of the same scene and settings), the envelope once
 (`mesh.envelope.scene_envelope`), one light at points for the grids, the views' glare and the
 standards (`results.standards.StandardsRun`), the files.
@@ -32,6 +34,7 @@ from radiosity.scene.settings import Settings, settings_for
 from radiosity.transport import first_shot, system
 from radiosity.transport.hierarchy.memory import choose_and_check
 from radiosity.transport.hierarchy.stage import leaf_stage
+from radiosity.zoning import solve_zoned
 from radiosity.transport.caustic_stage import caustics_writer
 
 
@@ -90,6 +93,9 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
                           imprints=caustic_imprints(plan.trace))
     say(f"meshed: {mesh.n_patches} patches, {mesh.n_elements} elements")
     spec = specular_patches(scene.materials, mesh.patch_material) if has_specular(scene.materials) else None
+    if settings.zones != "none":  # zone by zone on a Dask cluster
+        return solve_zoned(scene, settings, _plain(asked), mesh, spec, plan, backend, timer, say, workers=workers,
+                           gl=gl, use_cache=use_cache, cache_folder=cache_folder, dim=dim, client=client, envelope=envelope)
     with timer.stage("form_factors"):
         ff, ff_record = leaf_stage(mesh, settings, spec) if hierarchical else form_factors(  # the rows or rays
             mesh, settings, backend=backend, specular=spec, use_cache=use_cache, cache_folder=cache_folder,
@@ -196,15 +202,8 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     out = Path(out_dir)
     settings = settings or scene_settings(scene)
     digest = scene_digest(scene)
-    sol = None
-    if reuse and use_cache and not dim and (out / "solution.npz").is_file():
-        try:
-            old = Solution.load(out)
-            same = (old.summary.get("scene_sha256") == digest and old.summary.get("settings") == _plain(settings)
-                    and (old.daylight_radiosity is not None or not first_shot.needs_daylight_solve(scene)))
-            sol = old if same else None
-        except Exception:  # a stale or foreign folder: solve afresh
-            sol = None
+    sol = Solution.reusable(out, digest, _plain(settings), daylight=first_shot.needs_daylight_solve(scene)) \
+        if reuse and use_cache and not dim else None
     reused = sol is not None
     envelope = scene_envelope(scene) if _needs_envelope(scene, solve=not reused) else None
     if sol is None:

@@ -10,6 +10,7 @@ process, where a pool's start-up (about a second per worker) would cost more tha
 from __future__ import annotations
 
 import concurrent.futures as cf
+from contextlib import contextmanager
 import multiprocessing as mp
 import threading
 import time
@@ -260,3 +261,34 @@ def merge_pieces(pieces, ran_on: dict):
     return (np.concatenate(indptr), np.concatenate([empty_i] + [p[1] for p in pieces]),
             np.concatenate([empty_v] + [p[2] for p in pieces]),
             np.concatenate([np.zeros(0)] + [p[3] for p in pieces]), stats)
+
+
+def local_cluster(n: int):
+    """A LocalCluster of ``n`` single-threaded worker processes: one scene (or zone) per worker
+    process, one thread each, numba and llvmpipe kept from running their own thread pools on top
+    (the cores are already shared out by the workers). `radiosity batch`'s and the zoned solve's."""
+    from dask.distributed import LocalCluster
+
+    single = {"NUMBA_NUM_THREADS": "1", "LP_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    return LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True,
+                        dashboard_address=None, env=single)
+
+
+@contextmanager
+def zone_client(client, workers: int):
+    """The Dask client the zones run on: ``client`` (``--scheduler``); inside a Dask task (a
+    scene of `radiosity batch`), that task's own cluster (a worker client: the task secedes
+    while its zones run); else a LocalCluster of ``workers`` processes, closed afterwards."""
+    if client is not None:
+        yield client
+        return
+    from dask.distributed import Client, get_worker, worker_client
+
+    try:
+        get_worker()
+    except ValueError:  # not in a Dask task
+        with local_cluster(workers) as cluster, Client(cluster) as own:
+            yield own
+        return
+    with worker_client() as inner:
+        yield inner

@@ -149,6 +149,24 @@ class Solution:
         replace_set(out_dir, {**extra, **self.writers(run_id)})
 
     @classmethod
+    def reusable(cls, out, digest: str, settings: dict, *, daylight: bool) -> "Solution | None":
+        """OUT's solution where it is of the same scene (``digest``, its files' sha256) and
+        ``settings`` (the plain dict summary.json keeps) and, where the scene needs them
+        (``daylight``), holds the daylight factors' own radiosity; else None (a stale or foreign
+        folder is solved afresh)."""
+        from pathlib import Path
+
+        if not (Path(out) / "solution.npz").is_file():
+            return None
+        try:
+            old = cls.load(out)
+        except Exception:  # a stale or foreign folder: solve afresh
+            return None
+        same = (old.summary.get("scene_sha256") == digest and old.summary.get("settings") == settings
+                and (old.daylight_radiosity is not None or not daylight))
+        return old if same else None
+
+    @classmethod
     def load(cls, out_dir) -> "Solution":
         out = Path(out_dir)
         npz, js = out / "solution.npz", out / "summary.json"
