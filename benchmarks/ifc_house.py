@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))  # the IFC writers' helpers (tests/ifc_files.py)
+from ifc_files import _frame, _placement, new_model  # noqa: E402
 
 #: the inside of the outer walls, metres (the walls 0.2 m thick outside it)
 X, Y = 11.6, 9.6
@@ -67,35 +69,11 @@ ROOF_LIGHTS = [(1.4, 2.5, 1.4, 2.6), (5.2, 6.3, 1.4, 2.6), (9.0, 10.1, 1.4, 2.6)
 STAIR_VOID = (4.3, 6.8, 7.0, 9.4)
 
 
-def _placement(x, y, z, rot_deg=0.0):
-    c, s = np.cos(np.radians(rot_deg)), np.sin(np.radians(rot_deg))
-    m = np.eye(4)
-    m[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-    m[:3, 3] = [x, y, z]
-    return m
-
-
-def _frame(origin, x_axis, y_axis):
-    x, y = np.asarray(x_axis, float), np.asarray(y_axis, float)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, np.cross(x, y), origin
-    return m
-
-
 def write_house(path: Path) -> Path:
     """Write the house (module doc) as IFC4; returns the path."""
     from ifcopenshell.api import run
 
-    f = run("project.create_file", version="IFC4")
-    project = run("root.create_entity", f, ifc_class="IfcProject", name="House after AC20-FZK-Haus")
-    run("unit.assign_unit", f)
-    model = run("context.add_context", f, context_type="Model")
-    body = run("context.add_context", f, context_type="Model", context_identifier="Body",
-               target_view="MODEL_VIEW", parent=model)
-    site = run("root.create_entity", f, ifc_class="IfcSite", name="Site")
-    bldg = run("root.create_entity", f, ifc_class="IfcBuilding", name="House")
-    run("aggregate.assign_object", f, relating_object=project, products=[site])
-    run("aggregate.assign_object", f, relating_object=site, products=[bldg])
+    f, body, bldg = new_model("House after AC20-FZK-Haus", "House")
     storeys = {}
     for name, z in (("Erdgeschoss", 0.0), ("Dachgeschoss", ZF)):
         st = run("root.create_entity", f, ifc_class="IfcBuildingStorey", name=name)

@@ -119,6 +119,25 @@ def _frame(origin, x_axis, y_axis):
     return m
 
 
+def new_model(project_name: str, building_name: str):
+    """(file, body context, building): an IFC4 file with a project, SI units, a model context and
+    its body context, a site and a building (the storeys are the caller's). Also used by
+    benchmarks/ifc_house.py."""
+    from ifcopenshell.api import run
+
+    f = run("project.create_file", version="IFC4")
+    project = run("root.create_entity", f, ifc_class="IfcProject", name=project_name)
+    run("unit.assign_unit", f)
+    model = run("context.add_context", f, context_type="Model")
+    body = run("context.add_context", f, context_type="Model", context_identifier="Body",
+               target_view="MODEL_VIEW", parent=model)
+    site = run("root.create_entity", f, ifc_class="IfcSite", name="Site")
+    bldg = run("root.create_entity", f, ifc_class="IfcBuilding", name=building_name)
+    run("aggregate.assign_object", f, relating_object=project, products=[site])
+    run("aggregate.assign_object", f, relating_object=site, products=[bldg])
+    return f, body, bldg
+
+
 def write_house_ifc(path, *, ground_window="pane", roof="closed", north_wall_storey="Erdgeschoss",
                     slab_storey="Dachgeschoss", between_slab=True, wall_colour=(0.6, 0.6, 0.6)):
     """Write the house; returns the path.
@@ -134,16 +153,7 @@ def write_house_ifc(path, *, ground_window="pane", roof="closed", north_wall_sto
     """
     from ifcopenshell.api import run
 
-    f = run("project.create_file", version="IFC4")
-    project = run("root.create_entity", f, ifc_class="IfcProject", name="FZK-Haus test")
-    run("unit.assign_unit", f)
-    model = run("context.add_context", f, context_type="Model")
-    body = run("context.add_context", f, context_type="Model", context_identifier="Body",
-               target_view="MODEL_VIEW", parent=model)
-    site = run("root.create_entity", f, ifc_class="IfcSite", name="Site")
-    bldg = run("root.create_entity", f, ifc_class="IfcBuilding", name="FZK-Haus")
-    run("aggregate.assign_object", f, relating_object=project, products=[site])
-    run("aggregate.assign_object", f, relating_object=site, products=[bldg])
+    f, body, bldg = new_model("FZK-Haus test", "FZK-Haus")
     storeys = {}
     for name, z in (("Erdgeschoss", 0.0), ("Dachgeschoss", HOUSE_SLAB[1])):
         st = run("root.create_entity", f, ifc_class="IfcBuildingStorey", name=name)

@@ -301,7 +301,8 @@ def link_factor(r, s, kind, elem, area, n_corners, has_outline, first_child, n_c
 
 @njit(cache=True, nogil=True)
 def _split_side(r, s, kind, area):  # pragma: no cover - compiled
-    """SPLIT_R or SPLIT_S for the larger node that is no leaf, FINAL if both are leaves."""
+    """SPLIT_R or SPLIT_S for the larger node (by ``area``, or in the near field its bounding
+    radius) that is no leaf, FINAL if both are leaves."""
     r_ok = kind[r] != LEAF
     s_ok = kind[s] != LEAF
     if r_ok and (area[r] >= area[s] or not s_ok):
@@ -381,7 +382,7 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, n_corners, has_outline, 
         d2 = dx * dx + dy * dy + dz * dz
         reach = CLUSTER_FAR_FIELD if (kind[r] == CLUSTER or kind[s] == CLUSTER) else NEAR_FIELD
         if d2 < (reach * (radius[r] + radius[s])) ** 2:
-            side = _split_side_near(r, s, kind, radius)
+            side = _split_side(r, s, kind, radius)  # in the near field: the larger bounding radius
             if side != FINAL:
                 out_status[t] = side
                 continue
@@ -416,18 +417,6 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, n_corners, has_outline, 
             out_status[t] = _split_varying(r, s, kind, err_r >= err_s)
         else:
             out_status[t] = _split_side(r, s, kind, area)
-
-
-@njit(cache=True, nogil=True)
-def _split_side_near(r, s, kind, radius):  # pragma: no cover - compiled
-    """In the near field: split the node with the larger bounding radius that is no leaf."""
-    r_ok = kind[r] != LEAF
-    s_ok = kind[s] != LEAF
-    if r_ok and (radius[r] >= radius[s] or not s_ok):
-        return SPLIT_R
-    if s_ok:
-        return SPLIT_S
-    return FINAL
 
 
 @njit(cache=True, nogil=True)

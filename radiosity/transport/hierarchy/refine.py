@@ -34,15 +34,7 @@ def _split_sides(rs, ss, kind, area):  # pragma: no cover - compiled
     """(m,) SPLIT_R / SPLIT_S for the larger non-leaf node of each link, FINAL for two leaves."""
     out = np.empty(len(rs), np.int8)
     for t in range(len(rs)):
-        r, s = rs[t], ss[t]
-        r_ok = kind[r] != LEAF
-        s_ok = kind[s] != LEAF
-        if r_ok and (area[r] >= area[s] or not s_ok):
-            out[t] = K.SPLIT_R
-        elif s_ok:
-            out[t] = K.SPLIT_S
-        else:
-            out[t] = K.FINAL
+        out[t] = K._split_side(rs[t], ss[t], kind, area)
     return out
 
 

@@ -119,11 +119,8 @@ def orientation_weights(normals: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _halve(pts, perm, s0, s1):  # pragma: no cover - compiled
-    """Sort the items ``perm[s0:s1]`` along the longer extent of their points and return the
-    split index nearest the middle that falls between distinct coordinates, so a grid's rows
-    or columns stay whole (its blocks are rectangles); the next longer axis where every item has
-    the same coordinate on that one, the middle where all coincide."""
+def _extent(pts, perm, s0, s1):  # pragma: no cover - compiled
+    """(3,) the extent along each axis of the points pts[perm[s0:s1]]."""
     ext = np.zeros(3)
     for k in range(3):
         mn, mx = np.inf, -np.inf
@@ -132,6 +129,16 @@ def _halve(pts, perm, s0, s1):  # pragma: no cover - compiled
             mn = min(mn, v)
             mx = max(mx, v)
         ext[k] = mx - mn
+    return ext
+
+
+@njit(cache=True)
+def _halve(pts, perm, s0, s1):  # pragma: no cover - compiled
+    """Sort the items ``perm[s0:s1]`` along the longer extent of their points and return the
+    split index nearest the middle that falls between distinct coordinates, so a grid's rows
+    or columns stay whole (its blocks are rectangles); the next longer axis where every item has
+    the same coordinate on that one, the middle where all coincide."""
+    ext = _extent(pts, perm, s0, s1)
     order_axes = np.argsort(-ext)
     m = s1 - s0
     mid = m // 2
@@ -166,14 +173,7 @@ def _halve_sah(pts, box_lo, box_hi, perm, s0, s1):  # pragma: no cover - compile
     """Sort the items ``perm[s0:s1]`` along the longer extent of their points and split where the
     surface-area heuristic is lowest: k x area(box of the first k items' boxes) + (m - k) x
     area(box of the rest), so a distant group of polygons lands in one cluster."""
-    ext = np.zeros(3)
-    for k in range(3):
-        mn, mx = np.inf, -np.inf
-        for t in range(s0, s1):
-            v = pts[perm[t], k]
-            mn = min(mn, v)
-            mx = max(mx, v)
-        ext[k] = mx - mn
+    ext = _extent(pts, perm, s0, s1)
     ax = int(np.argmax(ext))
     m = s1 - s0
     if ext[ax] <= 0.0:
