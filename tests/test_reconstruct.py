@@ -128,3 +128,103 @@ def test_interior_vertices_stay_within_their_ring():
     got = vertex_values(v, c, area, np.zeros(len(c), bool), np.zeros((0, 3), np.int64), values)
     on = outline_vertices(c, np.ones(len(c), bool), np.zeros((0, 3), np.int64), len(v))
     assert got[~on].min() >= 1.0 - 1e-9 and got[~on].max() <= 1000.0 + 1e-9
+
+
+def _extrapolate_loop(out, outline, vertices, corners, visible, flat):
+    """The per-vertex loop `reconstruct._extrapolate` was before it was vectorised (kept here
+    as the reference: an SVD and `np.linalg.lstsq` per outline vertex)."""
+    from radiosity.results.reconstruct import _corner_means
+
+    ne = len(corners)
+    rows = np.repeat(np.arange(ne), 4)
+    cols = corners.ravel()
+    ok = (cols >= 0) & np.repeat(visible, 4)
+    rows, cols = rows[ok], cols[ok]
+    order = np.argsort(cols, kind="stable")
+    v_sorted, e_sorted = cols[order], rows[order]
+    start = np.searchsorted(v_sorted, np.arange(len(vertices) + 1))
+    centroid = _corner_means(vertices, corners)
+    for v in np.flatnonzero(outline):
+        ring = e_sorted[start[v]:start[v + 1]]
+        if len(ring) == 0:
+            continue
+        verts = corners[ring].ravel()
+        verts = np.unique(verts[verts >= 0])
+        stencil = np.unique(np.concatenate([e_sorted[start[u]:start[u + 1]] for u in verts]))
+        if len(stencil) < 3:
+            continue
+        x = centroid[stencil] - vertices[v]
+        _, s, vt = np.linalg.svd(x - x.mean(0), full_matrices=False)
+        if s[1] <= 1e-9 * max(s[0], 1e-300):
+            continue
+        A = np.column_stack([np.ones(len(stencil)), x @ vt[0], x @ vt[1]])
+        y = flat[stencil]
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        lo, hi = y.min(0), y.max(0)
+        margin = EXTRAPOLATION_MARGIN * (hi - lo)
+        value = np.clip(coef[0], lo - margin, hi + margin)
+        out[v] = np.where(lo >= 0, np.maximum(value, 0.0), value)
+
+
+def _meshes():
+    """Outlined meshes: a jittered tilted grid with hidden elements and triangles, a refined one
+    (T-vertices), a thin strip (near-collinear stencils), and the office's balanced mesh."""
+    from radiosity.mesh.build import build_mesh
+    from radiosity.scene import load_scene
+    from radiosity.pipeline import scene_settings
+
+    rng = np.random.default_rng(7)
+    v, c = grid(9, 7)
+    v = v + rng.uniform(-0.02, 0.02, v.shape) * [1, 1, 0]
+    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    v = v @ rot.T + [3.0, -2.0, 1.5]  # off the origin, in a tilted plane
+    tri = rng.random(len(c)) < 0.3
+    c = np.concatenate([c[~tri], np.c_[c[tri][:, :3], -np.ones(tri.sum(), np.int64)],
+                        np.c_[c[tri][:, [0, 2, 3]], -np.ones(tri.sum(), np.int64)]])
+    yield "jittered", v, c, rng.random(len(c)) < 0.15, np.zeros((0, 3), np.int64)
+    v2, c2 = grid(6, 6)
+    mesh = _mesh(v2, c2)
+    midpoints = {}
+    centre = (np.abs(mesh.elem_centroid[:, 0] - 0.3) < 0.1) & (mesh.elem_centroid[:, 1] < 0.2)
+    mesh, _ = refine_mesh(mesh, centre, midpoints)
+    yield ("refined", mesh.vertices, mesh.elem_corners, np.zeros(mesh.n_elements, bool),
+           hanging_vertices(mesh.elem_corners, midpoints))
+    v3, c3 = grid(12, 1, h=0.05)
+    yield "strip", v3 * [1, 1e-3, 1], c3, np.zeros(len(c3), bool), np.zeros((0, 3), np.int64)
+    from pathlib import Path
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "sample_rooms/office/scene.toml")
+    s = scene_settings(scene)
+    m = build_mesh(scene, s.max_patch_area, s.max_element_area)
+    hidden = np.random.default_rng(3).random(m.n_elements) < 0.05
+    yield "office", m.vertices, m.elem_corners, hidden, np.zeros((0, 3), np.int64)
+
+
+def test_vectorised_extrapolation_equals_the_loop():
+    """`_extrapolate` against the per-vertex SVD + lstsq loop it replaced, on every outline
+    vertex of four meshes, for a linear field, a smooth one, a step and signed random values
+    (3 channels): within 1e-12 of the values' scale (the two solve the same least squares in
+    other bases, so they differ by rounding only)."""
+    from radiosity.results.reconstruct import _extrapolate
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for name, v, c, hidden, hanging in _meshes():
+        visible = ~hidden
+        outline = outline_vertices(c, visible, hanging, len(v))
+        from radiosity.results.reconstruct import _corner_means
+
+        p = _corner_means(v, c)
+        fields = np.stack([linear(p), np.exp(np.sin(7 * p[:, 0]) + p[:, 1] ** 2),
+                           np.where(p[:, 0] + p[:, 2] < np.median(p[:, 0] + p[:, 2]), 100.0, 1.0)], 1)
+        for flat in (fields, rng.normal(size=(len(c), 3))):
+            start = rng.normal(size=(len(v), 3))
+            new, old = start.copy(), start.copy()
+            _extrapolate(new, outline, v, c, visible, flat)
+            _extrapolate_loop(old, outline, v, c, visible, flat)
+            scale = np.abs(flat).max(0)
+            assert np.all(np.abs(new - old) <= 1e-12 * scale), name
+            changed = np.any(old != start, axis=1)
+            checked += changed.sum()
+            assert np.array_equal(changed, np.any(new != start, axis=1)), name
+    assert checked > 500

@@ -173,38 +173,85 @@ def outline_vertices(corners: np.ndarray, visible: np.ndarray, hanging: np.ndarr
 
 
 def _extrapolate(out, outline, vertices, corners, visible, flat) -> None:
-    """Replace ``out`` at outline vertices by the bounded least-squares plane (in place)."""
-    ne = len(corners)
+    """Replace ``out`` (nv, c) at outline vertices by the bounded least-squares plane (in place).
+
+    Each outline vertex's stencil: the visible elements touching it and its neighbours through
+    them. The plane's axes are the two principal directions of the stencil's centroids; its
+    value at the vertex is fitted in those axes about the centroids' mean (the same plane as an
+    unweighted least squares on (1, x . a0, x . a1)). Vectorised over the vertices: the stencils
+    as sorted (vertex, element) pairs, their sums by `np.add.reduceat`."""
+    ne, nv = len(corners), len(vertices)
     rows = np.repeat(np.arange(ne), 4)
     cols = corners.ravel()
     ok = (cols >= 0) & np.repeat(visible, 4)
     rows, cols = rows[ok], cols[ok]
-    # vertex -> elements (CSR)
+    # vertex -> visible elements (CSR)
     order = np.argsort(cols, kind="stable")
     v_sorted, e_sorted = cols[order], rows[order]
-    start = np.searchsorted(v_sorted, np.arange(len(vertices) + 1))
-    centroid = _corner_means(vertices, corners)
+    start = np.searchsorted(v_sorted, np.arange(nv + 1))
 
-    for v in np.flatnonzero(outline):
-        ring = e_sorted[start[v]:start[v + 1]]
-        if len(ring) == 0:
-            continue
-        verts = corners[ring].ravel()
-        verts = np.unique(verts[verts >= 0])
-        stencil = np.unique(np.concatenate([e_sorted[start[u]:start[u + 1]] for u in verts]))
-        if len(stencil) < 3:
-            continue
-        x = centroid[stencil] - vertices[v]
-        # two in-plane axes from the spread of the centroids
-        _, s, vt = np.linalg.svd(x - x.mean(0), full_matrices=False)
-        if s[1] <= 1e-9 * max(s[0], 1e-300):
-            continue  # collinear centroids: no plane to fit, keep the average
-        A = np.column_stack([np.ones(len(stencil)), x @ vt[0], x @ vt[1]])
-        y = flat[stencil]
-        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-        value = coef[0]
-        lo, hi = y.min(0), y.max(0)
-        margin = EXTRAPOLATION_MARGIN * (hi - lo)
-        value = np.clip(value, lo - margin, hi + margin)
-        value = np.where(lo >= 0, np.maximum(value, 0.0), value)
-        out[v] = value
+    def ring_pairs(vs):
+        """(vertex, element) for every visible element touching each of ``vs``."""
+        count = start[vs + 1] - start[vs]
+        owner = np.repeat(vs, count)
+        first = np.repeat(start[vs] - np.cumsum(count) + count, count)
+        return owner, e_sorted[first + np.arange(count.sum())]
+
+    v0, e0 = ring_pairs(np.flatnonzero(outline))
+    # the ring elements' corners: the vertex's neighbours (itself included)
+    nb = corners[e0]
+    keep = nb >= 0
+    key = np.unique(np.repeat(v0, 4)[keep.ravel()] * nv + nb[keep])
+    v1, u1 = key // nv, key % nv
+    # their rings: the stencil, (vertex, element) unique and sorted by vertex, then element
+    count = start[u1 + 1] - start[u1]
+    owner = np.repeat(v1, count)
+    _, elem = ring_pairs(u1)
+    key = np.unique(owner * ne + elem)
+    pv, pe = key // ne, key % ne
+    if len(pv) == 0:
+        return
+    heads = np.flatnonzero(np.r_[True, pv[1:] != pv[:-1]])
+    n = np.diff(np.r_[heads, len(pv)])
+    big = n >= 3
+    # keep the stencils of 3 or more elements
+    group = np.repeat(np.arange(len(heads)), n)
+    sel = big[group]
+    pv, pe = pv[sel], pe[sel]
+    if len(pv) == 0:
+        return
+    heads = np.flatnonzero(np.r_[True, pv[1:] != pv[:-1]])
+    n = np.diff(np.r_[heads, len(pv)])
+    group = np.repeat(np.arange(len(heads)), n)
+    vert = pv[heads]
+
+    x = _corner_means(vertices, corners)[pe] - vertices[pv]  # (m, 3) centroids from the vertex
+    y = flat[pe]  # (m, c)
+    xbar = np.add.reduceat(x, heads, axis=0) / n[:, None]
+    d = x - xbar[group]
+    scatter = np.add.reduceat(d[:, :, None] * d[:, None, :], heads, axis=0)  # (g, 3, 3)
+    lam, axes = np.linalg.eigh(scatter)  # ascending
+    s = np.sqrt(np.maximum(lam, 0.0))
+    plane = s[:, 1] > 1e-9 * np.maximum(s[:, 2], 1e-300)  # else collinear: keep the average
+    a0, a1 = axes[:, :, 2], axes[:, :, 1]
+    u0 = (d * a0[group]).sum(1)
+    u1 = (d * a1[group]).sum(1)
+    ybar = np.add.reduceat(y, heads, axis=0) / n[:, None]
+    dy = y - ybar[group]
+    s00 = np.add.reduceat(u0 * u0, heads)
+    s01 = np.add.reduceat(u0 * u1, heads)
+    s11 = np.add.reduceat(u1 * u1, heads)
+    r0 = np.add.reduceat(u0[:, None] * dy, heads, axis=0)
+    r1 = np.add.reduceat(u1[:, None] * dy, heads, axis=0)
+    det = np.where(plane, s00 * s11 - s01 * s01, 1.0)
+    b0 = (s11[:, None] * r0 - s01[:, None] * r1) / det[:, None]
+    b1 = (s00[:, None] * r1 - s01[:, None] * r0) / det[:, None]
+    p0 = -(xbar * a0).sum(1)  # the vertex in the plane's axes about the mean
+    p1 = -(xbar * a1).sum(1)
+    value = ybar + b0 * p0[:, None] + b1 * p1[:, None]
+    lo = np.minimum.reduceat(y, heads, axis=0)
+    hi = np.maximum.reduceat(y, heads, axis=0)
+    margin = EXTRAPOLATION_MARGIN * (hi - lo)
+    value = np.clip(value, lo - margin, hi + margin)
+    value = np.where(lo >= 0, np.maximum(value, 0.0), value)
+    out[vert[plane]] = value[plane]
