@@ -190,10 +190,10 @@ def write_grid_csv(path: Path, g: GridResult) -> None:
 def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -> None:
     """A heat map of the grid's illuminance with a colour bar in lux and the statistics (with
     ``daylight_factor``: of its daylight factor, percent)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # the figure on an Agg canvas, without pyplot (its import, a third of a second, is most of
+    # matplotlib's cost here; the PNG is the same)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     nu, nv = g.shape
     img = np.full(nu * nv, np.nan)
@@ -202,7 +202,9 @@ def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -
     origin, u, v = g.axes
     lu, lv = np.linalg.norm(u), np.linalg.norm(v)
     st = g.stats()
-    fig, ax = plt.subplots(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
+    fig = Figure(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     im = ax.imshow(img, origin="lower", extent=(0, lu, 0, lv), cmap="inferno", interpolation="nearest")
     fig.colorbar(im, ax=ax, label="Daylight factor (%)" if daylight_factor else "Illuminance (lx)", shrink=0.85)
     ax.set_xlabel("u (m)")
@@ -219,7 +221,6 @@ def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
     atomic_write(path, lambda tmp: Path(tmp).write_bytes(buf.getvalue()))
 
 
