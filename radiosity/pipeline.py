@@ -229,17 +229,18 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()
     standards = run.report(grids, out, views)
     sol.summary["timings"]["standards"] = time.perf_counter() - t1
-    if not reused:
-        write_solution(sol, out, t_start=t0)
+    t1 = time.perf_counter()  # the grids' files and report.json, then the solution's (summary.json last)
     report = write_report(out, scene, sol, grids, extra={
         **standards, "solution_reused": reused, "dimmed": dim or {}, "views": views,
         "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}})
+    sol.summary["timings"]["report_files"] = time.perf_counter() - t1
+    if not reused:
+        write_solution(sol, out, t_start=t0)
     return report
 
 
 def _needs_envelope(scene, *, solve: bool) -> bool:
-    """Whether an analyze reads the scene's envelope: the grids' points (inside solids), the
-    views' eyes, the task areas, and, when it solves, the daylight's openings."""
+    """Whether analyze reads the envelope: grids, views' eyes, task areas, a solve's daylight openings."""
     daylight = scene.sky is not None or scene.sun is not None
     return bool(scene.grids or scene.views or scene.task_areas or (solve and daylight))
 
