@@ -17,7 +17,8 @@ the patches) or ``hierarchical`` (links between a hierarchy of elements and clus
 AUTO_HIERARCHY_ELEMENTS estimated elements, where it is faster, and the hierarchy above
 (benchmarks/scale.py measured the crossover). ``link_tolerance`` is the hierarchy's: a link is
 kept when the power it carries is below that share of the power all surfaces send out; per
-preset: draft 3e-4, balanced 1e-4, fine 3e-5, reference 1e-5.
+preset: draft 3e-4, balanced 3e-5, fine 1e-5, reference 1e-5 (balanced at 3e-5: the office floor
+at 240k within 1 % of Mitsuba 3 at the time 1e-4 took, benchmarks/scale.py).
 
 ``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
@@ -45,9 +46,9 @@ PRESETS = {
     "draft": dict(patches=150, cap=1.0, elements_per_patch=1, hemicube=64, rays=256, tolerance=1e-3,
                   map_texel=0.05, link_tolerance=3e-4),
     "balanced": dict(patches=600, cap=0.25, elements_per_patch=4, hemicube=128, rays=1024, tolerance=1e-4,
-                     map_texel=0.02, link_tolerance=1e-4),
+                     map_texel=0.02, link_tolerance=3e-5),
     "fine": dict(patches=2000, cap=0.1, elements_per_patch=4, hemicube=256, rays=2048, tolerance=1e-5,
-                 subdivision_threshold=0.15, map_texel=0.01, link_tolerance=3e-5),
+                 subdivision_threshold=0.15, map_texel=0.01, link_tolerance=1e-5),
     "reference": dict(patches=5000, cap=0.04, elements_per_patch=4, hemicube=512, rays=8192, tolerance=1e-6,
                       map_texel=0.005, link_tolerance=1e-5),
 }
@@ -106,7 +107,7 @@ class Settings:
     max_subdivision_depth: int = 3
     map_texel: float = 0.02
     transport: str = "auto"
-    link_tolerance: float = 1e-4
+    link_tolerance: float = 3e-5
     zones: str = "none"
 
     def formfactor_key(self) -> dict:
