@@ -97,19 +97,25 @@ def _matvec(indptr, indices, data, B, out):
         out[i, 0], out[i, 1], out[i, 2] = _row(indptr, indices, data, B, i)
 
 
+@njit(cache=True, inline="always")
+def _row_dot_k(indptr, indices, data, B, i, s):  # pragma: no cover - compiled
+    """s (k,) = row i of K times B (n, k), every channel in one pass over the row."""
+    for c in range(B.shape[1]):
+        s[c] = 0.0
+    for p in range(indptr[i], indptr[i + 1]):
+        j = indices[p]
+        d = data[p]
+        for c in range(B.shape[1]):
+            s[c] += d * B[j, c]
+
+
 @njit(cache=True)
 def _gs_sweep_k(indptr, indices, data, rho, E, B, s):
     """One in-place Gauss-Seidel sweep on any number of channels k (B (n, k)): one pass over
     K's rows for all channels (a spectral solve's 2 x bands), ``s`` (k,) scratch."""
     k = B.shape[1]
     for i in range(B.shape[0]):
-        for c in range(k):
-            s[c] = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            d = data[p]
-            for c in range(k):
-                s[c] += d * B[j, c]
+        _row_dot_k(indptr, indices, data, B, i, s)
         for c in range(k):
             B[i, c] = E[i, c] + rho[i, c] * s[c]
 
@@ -119,13 +125,7 @@ def _matvec_k(indptr, indices, data, B, out, s):
     """out = K B on any number of channels (B, out (n, k)), ``s`` (k,) scratch."""
     k = B.shape[1]
     for i in range(B.shape[0]):
-        for c in range(k):
-            s[c] = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            d = data[p]
-            for c in range(k):
-                s[c] += d * B[j, c]
+        _row_dot_k(indptr, indices, data, B, i, s)
         for c in range(k):
             out[i, c] = s[c]
 
