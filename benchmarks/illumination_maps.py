@@ -53,6 +53,7 @@ import test_illumination_maps as T  # noqa: E402  (the scenes and the independen
 from radiosity.pipeline import scene_settings  # noqa: E402
 from radiosity.scene.load import load_scene  # noqa: E402
 from radiosity.transport import illumination_maps as im  # noqa: E402
+from radiosity.transport import sensor_maps as sm  # noqa: E402
 from radiosity.transport.luminaires import make_sources  # noqa: E402
 
 EDGES = np.arange(0.0, 0.16 + 1e-9, T.RING_WIDTH)
@@ -196,7 +197,7 @@ def grid_before(scene, grids, texel, depth):
 
     objects = [replace(o, triangles=None) for o in im.map_objects(scene)]
     tris, mat, surf = im.scene_triangles(scene)
-    engine, optics, offset = im._tracer(scene, tris, mat, surf, objects)
+    engine, optics, offset = im.tracer(scene, tris, mat, surf, objects)
     paths = im.trace_sources(engine, optics, objects, make_sources(scene), texel,
                              max_events=2 * depth, offset=offset)
     out = []
@@ -218,9 +219,9 @@ def grid_before(scene, grids, texel, depth):
 def grid_after(scene, grids, texel, depth):
     """grid_caustic as it is, and the rays it traces (per luminaire and object, a square number
     stratified over the object's cone)."""
-    t = im.grid_texel(grids, texel)
-    rays = sum(math.isqrt(im.ray_count(o, t, im.GRID_RAYS_PER_TEXEL)) ** 2 for o in im.map_objects(scene))
-    return im.grid_caustic(scene, grids, texel, depth), rays * len(scene.luminaires)
+    t = sm.grid_texel(grids, texel)
+    rays = sum(math.isqrt(im.ray_count(o, t, sm.GRID_RAYS_PER_TEXEL)) ** 2 for o in im.map_objects(scene))
+    return sm.grid_caustic(scene, grids, texel, depth), rays * len(scene.luminaires)
 
 
 def point_rows(name, method, facets, got, ref, rings, tol, rays, dt, flux_ref):

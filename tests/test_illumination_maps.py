@@ -22,6 +22,7 @@ from radiosity.mesh.build import build_mesh
 from radiosity.pipeline import scene_settings
 from radiosity.scene.load import load_scene
 from radiosity.transport import illumination_maps as im
+from radiosity.transport import sensor_maps as sm
 from radiosity.transport.luminaires import make_sources
 
 #: ring irradiance of the map against the reference (rings RING_WIDTH wide)
@@ -685,7 +686,7 @@ def test_faceted_reflector_rings_at_balanced_match_facet_image_sources(tmp_path,
     st = scene_settings(scene)
     assert st.map_texel == pytest.approx(0.02)  # the balanced preset's texel
     pts, axes, shape = _grid(0.35, 0.01, WORK_PLANE)
-    got = im.grid_caustic(scene, [(pts, axes, shape)], st.map_texel, st.specular_depth)[0][:, 1]
+    got = sm.grid_caustic(scene, [(pts, axes, shape)], st.map_texel, st.specular_depth)[0][:, 1]
     ref = _image_source_cells(tri, lamp, SPECULAR, pts, 0.01) / 0.01**2
     rings = _ring_sets(pts, np.arange(0.0, 0.30 + 1e-9, 0.05))
     g_ring = np.array([got[s].mean() for s in rings])
@@ -787,7 +788,7 @@ def test_glass_ball_caustic_on_a_5mm_grid_at_balanced_matches_independent_tracer
     assert st.map_texel == pytest.approx(0.02)
     pts, axes, shape = _grid(0.2, 0.005, 0.0)
     lift = np.array([0.0, 0.0, 0.001])  # the same grid 1 mm above the floor
-    got, lifted = (e[:, 1] for e in im.grid_caustic(scene, [(pts, axes, shape),
+    got, lifted = (e[:, 1] for e in sm.grid_caustic(scene, [(pts, axes, shape),
                                                             (pts + lift, (axes[0] + lift, *axes[1:]), shape)],
                                                     st.map_texel, st.specular_depth))
     ref = _binned(p, w, axes, shape) / 0.005**2

@@ -11,7 +11,7 @@ Illuminance at a sensor point = direct + caustic + indirect:
   beams of `radiosity.transport.beams` (`caustic_at_points`: the image source's law inside each
   beam); the emitters' images in mirrors; the daylight through panes; the illumination maps'
   light through glass solids and faceted mirrors on plane grids (`maps`, each grid a receiver
-  crossed by the maps' rays, `radiosity.transport.illumination_maps.grid_caustic`);
+  crossed by the maps' rays, `radiosity.transport.sensor_maps.grid_caustic`);
 - indirect: gathered from the solution with stratified cosine-weighted rays from the point,
   each reading the reflected radiosity (B - E) of the element it hits: H = mean(B - E), through
   mirrors and panes by ray trees (`gather_indirect`);
@@ -390,7 +390,7 @@ class PointLight:
     def maps(self, grids: list) -> list:
         """(k, 3) lux per grid (``grids``: (points (k, 3), axes (origin, u, v), shape (nu, nv))
         of each, all crossed by one set of the maps' rays): the illumination maps' light
-        (`radiosity.transport.illumination_maps.grid_caustic`); zeros without map objects."""
+        (`radiosity.transport.sensor_maps.grid_caustic`); zeros without map objects."""
         if not self.objects:
             return [np.zeros((len(g[0]), 3)) for g in grids]
         from radiosity.scene.settings import Settings
@@ -399,7 +399,9 @@ class PointLight:
         s = self.settings
         texel = (s.map_texel if s is not None else float((self.sol.summary or {}).get("settings", {}).get(
             "map_texel", Settings.__dataclass_fields__["map_texel"].default)))
-        return imaps.grid_caustic(self.scene, grids, texel, self.depth, dim=self.dim)
+        from radiosity.transport.sensor_maps import grid_caustic
+
+        return grid_caustic(self.scene, grids, texel, self.depth, dim=self.dim)
 
     # -----------------------------------------------------------------------------------------
 
