@@ -15,7 +15,7 @@ them when they run.
 """
 
 import raytrace  # noqa: F401  (first: a writable numba cache for every kernel, raytrace/jit_cache.py)
-from radiosity.version import __version__
+from radiosity.scene.version import __version__
 
 #: the Python API, all from `radiosity.api`
 __all__ = ["InputError", "Report", "SceneWarning", "Solution", "analyze", "analyze_batch", "annual",

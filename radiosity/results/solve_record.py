@@ -7,7 +7,7 @@ timings.
 
 from __future__ import annotations
 
-from radiosity.version import __version__
+from radiosity.scene.version import __version__
 from radiosity.results.solution import Solution
 
 
