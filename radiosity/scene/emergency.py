@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from radiosity.scene.table import Table, _missing, _vector
+from radiosity.scene.table import Table, _missing, _vector, named_entries
 
 #: EN 1838:2013 4.2 and 4.3
 MAX_ROUTE_WIDTH = 2.0  # m
@@ -83,17 +83,9 @@ def _requirements(t, e_min):
 def read_escape_routes(top, scale: float, up) -> list:
     from radiosity.scene.tasks import plan_axes
 
-    raw = top.raw("escape_routes", [])
-    if not isinstance(raw, list):
-        raise top.error("escape_routes", "expected an array of tables [[escape_routes]]")
     up = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
-    out, names = [], set()
-    for i, entry in enumerate(raw):
-        t = Table(top.file, f"escape_routes[{i}]", entry)
-        name = t.string("name", f"route-{i}")
-        if name in names:
-            raise t.error("name", f"duplicate escape route name '{name}'")
-        names.add(name)
+    out = []
+    for i, t, name in named_entries(top, "escape_routes", "route", "escape route"):
         path = t.raw("path") if t.has("path") else _missing(t, "path")
         if not isinstance(path, list) or len(path) < 2:
             raise t.error("path", "expected a list of at least 2 points [x, y] or [x, y, z]")
@@ -128,16 +120,8 @@ def read_escape_routes(top, scale: float, up) -> list:
 def read_open_areas(top, scale: float, up) -> list:
     from radiosity.scene.tasks import read_plan_polygon
 
-    raw = top.raw("open_areas", [])
-    if not isinstance(raw, list):
-        raise top.error("open_areas", "expected an array of tables [[open_areas]]")
-    out, names = [], set()
-    for i, entry in enumerate(raw):
-        t = Table(top.file, f"open_areas[{i}]", entry)
-        name = t.string("name", f"open-area-{i}")
-        if name in names:
-            raise t.error("name", f"duplicate open area name '{name}'")
-        names.add(name)
+    out = []
+    for i, t, name in named_entries(top, "open_areas", "open-area", "open area"):
         if not t.has("polygon"):
             raise t.error("polygon", "is required")
         outline, levels = read_plan_polygon(t, "polygon", scale, up)

@@ -90,6 +90,23 @@ class Table:
             raise self.error(unknown[0], "unknown key")
 
 
+def named_entries(top: Table, key: str, default: str, what: str):
+    """(index, Table, name) of each entry of the array of tables ``[[key]]`` of ``top`` (an
+    error naming ``key`` where it is not one); ``name`` the entry's, ``f"{default}-{index}"`` by
+    default, a second entry of the same name an error naming it (``what``: "escape route")."""
+    raw = top.raw(key, [])
+    if not isinstance(raw, list):
+        raise top.error(key, f"expected an array of tables [[{key}]]")
+    names = set()
+    for i, entry in enumerate(raw):
+        t = Table(top.file, f"{key}[{i}]", entry)
+        name = t.string("name", f"{default}-{i}")
+        if name in names:
+            raise t.error("name", f"duplicate {what} name '{name}'")
+        names.add(name)
+        yield i, t, name
+
+
 def _missing(t: Table, key: str):
     """Raise the one-line error of a required key that ``t`` lacks."""
     raise t.error(key, "is required")

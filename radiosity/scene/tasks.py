@@ -27,11 +27,11 @@ ceiling (by default the vertical and downward-facing elements on the room's oute
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from radiosity.scene.table import Table, _missing, _vector
+from radiosity.scene.table import Table, _missing, _vector, named_entries
 
 #: EN 12464-1:2021 5.2: the cylindrical illuminance's height over the floor, m
 POSTURE_HEIGHT = {"seated": 1.2, "standing": 1.6}
@@ -162,17 +162,9 @@ def _requirements(t) -> dict:
 
 
 def read_task_areas(top, scale: float, up) -> list:
-    raw = top.raw("task_areas", [])
-    if not isinstance(raw, list):
-        raise top.error("task_areas", "expected an array of tables [[task_areas]]")
     up = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
-    out, names = [], set()
-    for i, entry in enumerate(raw):
-        t = Table(top.file, f"task_areas[{i}]", entry)
-        name = t.string("name", f"task-{i}")
-        if name in names:
-            raise t.error("name", f"duplicate task area name '{name}'")
-        names.add(name)
+    out = []
+    for i, t, name in named_entries(top, "task_areas", "task", "task area"):
         if t.has("polygon") == t.has("origin"):
             raise t.error(None, "needs exactly one of polygon, origin (with u and v)")
         e1, e2 = plan_axes(up)
