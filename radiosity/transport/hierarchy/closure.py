@@ -109,12 +109,15 @@ def element_samples(elems, corners, quad, normals, n_rays, seed, offset, origins
 
 
 def element_rays(mesh, engine, tri_patch, n_rays: int, *, elems=None, spec=None, depth: int = 4,
-                 min_weight: float = 1e-3, seed: int = 0):
+                 min_weight: float = 1e-3, seed: int = 0, own=None):
     """(front (k,), back (k,)) fractions of the rays of elements ``elems`` (default: all; see
     the module docstring).
 
     engine : raytrace Intersector over ``mesh.patch_triangles()``, tri_patch its (nt,) patch ids;
     spec : SpecularPatches or None (mirrors and panes followed as ray trees to ``depth``).
+    own : (np,) bool or None; given (a zone's patches), a third value is returned: the rays'
+    landings on the other patches, (k, np) float64 CSR, the share of element a's rays that
+    lands on patch p (its row sums are part of ``front``): a zone's coupling to the rest.
     """
     elems = np.arange(mesh.n_elements, dtype=np.int64) if elems is None else np.asarray(elems, np.int64)
     offset = tolerances.SURFACE_OFFSET * mesh.diagonal
@@ -123,6 +126,7 @@ def element_rays(mesh, engine, tri_patch, n_rays: int, *, elems=None, spec=None,
     corners = mesh.vertices[np.where(quad[:, None], c, c[:, [0, 1, 2, 2]])]
     front = np.zeros(len(elems))
     back = np.zeros(len(elems))
+    foreign = []  # (rows, patches, weights) of the landings off ``own``, per batch
     per = max(1, BATCH_RAYS // n_rays)
     for start in range(0, len(elems), per):
         sel = elems[start:start + per]
@@ -135,42 +139,103 @@ def element_rays(mesh, engine, tri_patch, n_rays: int, *, elems=None, spec=None,
             from radiosity.formfactors.ray_trees import trace_tree
 
             owner = np.repeat(np.arange(k), n_rays)
-            rec, _, w, b = trace_tree(engine, tri_patch, mesh.patch_normal, spec, origins, dirs, owner,
-                                      1.0 / n_rays, offset, depth, min_weight, deposit="radiance")
+            rec, target, w, b = trace_tree(engine, tri_patch, mesh.patch_normal, spec, origins, dirs, owner,
+                                           1.0 / n_rays, offset, depth, min_weight, deposit="radiance")
             front[out] = np.bincount(rec, weights=w, minlength=k)
             back[out] = np.bincount(b, minlength=k) / n_rays
+            if own is not None:
+                off = ~own[target]
+                foreign.append((rec[off] + start, target[off], w[off]))
             continue
         hits = engine.intersect(origins, dirs)
-        front[out] = (hits.hit & ~hits.backface).reshape(k, n_rays).mean(axis=1)
+        lands = hits.hit & ~hits.backface
+        front[out] = lands.reshape(k, n_rays).mean(axis=1)
         back[out] = (hits.hit & hits.backface).reshape(k, n_rays).mean(axis=1)
-    return front, back
+        if own is not None:
+            target = tri_patch[np.maximum(hits.triangle, 0)]
+            off = np.flatnonzero(lands & ~own[target])
+            foreign.append((off // n_rays + start, target[off], np.full(len(off), 1.0 / n_rays)))
+    if own is None:
+        return front, back
+    return front, back, _landings(foreign, len(elems), len(own))
+
+
+def _landings(pieces, k: int, n_patches: int):
+    """(k, n_patches) float64 CSR of (row, patch, weight) landings, duplicates summed."""
+    from scipy.sparse import csr_matrix
+
+    rows = np.concatenate([np.zeros(0, np.int64)] + [p[0] for p in pieces])
+    cols = np.concatenate([np.zeros(0, np.int64)] + [p[1] for p in pieces])
+    vals = np.concatenate([np.zeros(0)] + [p[2] for p in pieces])
+    out = csr_matrix((vals, (rows, cols)), shape=(k, n_patches))
+    out.sum_duplicates()
+    return out
 
 
 def hidden_and_closure(mesh, engine, tri_patch, max_rays: int, *, spec=None, depth: int = 4,
-                       min_weight: float = 1e-3):
+                       min_weight: float = 1e-3, elems=None, own=None):
     """(hidden (ne,) bool, closure (ne,) float64, back (ne,) float64, rays cast) of every element
-    (FIRST_RAYS each, up to ``max_rays`` for those that need more, see MORE_RAYS_BUDGET)."""
+    (FIRST_RAYS each, up to ``max_rays`` for those that need more, see MORE_RAYS_BUDGET).
+
+    A zone of a building (`radiosity.transport.zone_hierarchy`): ``elems`` (k,) its elements and
+    ``own`` (np,) bool its patches; the rays are the same, cast in the whole scene's ``engine``,
+    and the arrays are the k elements': closure is the share landing on the zone's own patches
+    (what its hierarchy's links sum to), and a fifth value is returned, the share landing on
+    each other patch, (k, np) CSR (the zone's coupling F_zw; closure + its row sums is the
+    element's whole closure). Hidden and crack rules are the whole scene's, element by element;
+    the polygons whose first rays reach another zone's patches cast the second rays too (the
+    coupling is estimated from them, as an opening's closure is).
+    """
     from radiosity.formfactors import hidden_and_row_scale
 
-    front, back = element_rays(mesh, engine, tri_patch, FIRST_RAYS, spec=spec, depth=depth,
-                               min_weight=min_weight)
-    rays = FIRST_RAYS * mesh.n_elements
+    all_elems = elems is None
+    elems = np.arange(mesh.n_elements, dtype=np.int64) if all_elems else np.asarray(elems, np.int64)
+    kw = {"spec": spec, "depth": depth, "min_weight": min_weight, "own": own}
+    first = element_rays(mesh, engine, tri_patch, FIRST_RAYS, elems=elems, **kw)
+    front, back = first[0], first[1]
+    rays = FIRST_RAYS * len(elems)
     # the polygons where any element's rays did not all land on a front face cast more rays from
     # every element (deciding element by element would keep the 16 rays' 1 where they happened to
     # miss an opening: a bias of about 1 % in an open box)
-    poly = mesh.patch_polygon[mesh.elem_patch]
-    open_poly = np.zeros(int(poly.max()) + 1, bool)
+    poly = mesh.patch_polygon[mesh.elem_patch[elems]]
+    open_poly = np.zeros(int(mesh.patch_polygon.max()) + 1, bool)
     open_poly[poly[(np.abs(front - 1.0) > 1e-12) & (back < CERTAINLY_HIDDEN)]] = True
+    foreign = first[2] if own is not None else None
+    if own is not None:  # a zone: the polygons that see another zone (through an opening) too
+        open_poly[poly[(np.diff(foreign.indptr) > 0) & (back < CERTAINLY_HIDDEN)]] = True
     again = np.flatnonzero(open_poly[poly] & (back < CERTAINLY_HIDDEN))
     more = min(int(max_rays), max(MORE_RAYS_MIN, MORE_RAYS_BUDGET // max(len(again), 1)))
     more = int(math.isqrt(more) ** 2)
     if len(again) and more > FIRST_RAYS:
-        f2, b2 = element_rays(mesh, engine, tri_patch, more, elems=again, spec=spec, depth=depth,
-                              min_weight=min_weight, seed=1)
-        front[again], back[again] = f2, b2
+        second = element_rays(mesh, engine, tri_patch, more, elems=elems[again], seed=1, **kw)
+        front[again], back[again] = second[0], second[1]
         rays += more * len(again)
-    hidden, scale = hidden_and_row_scale(front, back, mesh)
-    return hidden, front * scale, back, rays
+        if own is not None:
+            foreign = _replace_rows(foreign, again, second[2])
+    if all_elems:
+        hidden, scale = hidden_and_row_scale(front, back, mesh)
+        return hidden, front * scale, back, rays
+    # the rules read the whole mesh (an empty row's back inside a solid): the others pass as full
+    full_front, full_back = np.ones(mesh.n_elements), np.zeros(mesh.n_elements)
+    full_front[elems], full_back[elems] = front, back
+    hidden, scale = hidden_and_row_scale(full_front, full_back, mesh)
+    hidden, scale = hidden[elems], scale[elems]
+    own_share = np.maximum(front - np.asarray(foreign.sum(axis=1)).ravel(), 0.0)
+    return hidden, own_share * scale, back, rays, foreign.multiply(scale[:, None]).tocsr()
+
+
+def _replace_rows(M, rows: np.ndarray, new):
+    """CSR ``M`` with its rows ``rows`` (r,) replaced by ``new``'s (r, n) rows."""
+    from scipy.sparse import csr_matrix
+
+    keep = np.ones(M.shape[0], bool)
+    keep[rows] = False
+    R = csr_matrix((np.ones(M.shape[0]), (np.arange(M.shape[0]), np.arange(M.shape[0]))), shape=(M.shape[0],) * 2)
+    kept = R[keep].T @ M[keep]  # the kept rows where they were, zeros elsewhere
+    placed = R[rows].T @ new
+    out = (kept + placed).tocsr()
+    out.sum_duplicates()
+    return out
 
 
 def closure_scale(closure: np.ndarray, cut_sum: np.ndarray, visible: np.ndarray) -> np.ndarray:

@@ -137,12 +137,9 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
     while True:
         rounds += 1
         t0 = time.perf_counter()
-        gatherer = Gatherer(tree, links, specular.weights() if specular is not None else None)
-        # rows and columns of the links' operator balanced to the closures
-        scale, src_scale, cut, cols = balance(tree, gatherer, closure, opaque)
-        result = solve_push_pull(tree, gatherer, rho=rho, emit=emit, direct=direct, closure=scale,
-                                 source_scale=src_scale, send_emission=send_emission, B0=B0,
-                                 tolerance=tolerance, max_sweeps=max_sweeps)
+        result, scale, src_scale, cut = _solve_links(tree, links, specular, closure, opaque, rho=rho, emit=emit,
+                                                     direct=direct, send_emission=send_emission, B0=B0,
+                                                     tolerance=tolerance, max_sweeps=max_sweeps)
         timings["solve"] = timings.get("solve", 0.0) + time.perf_counter() - t0
         history.append({"round": rounds, "links": len(links), "sweeps": result.iterations})
         if last or rounds >= MAX_ROUNDS or refiner.stats["capped"]:
@@ -195,3 +192,40 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
                            residual=result.residual, error_bound=result.error_bound,
                            converged=result.converged, method=result.method, record=record,
                            tree=tree, links=links)
+
+
+def _solve_links(tree, links, specular, closure, opaque, *, rho, emit, direct, send_emission, B0, tolerance,
+                 max_sweeps):
+    """One solve on fixed links: the links' operator, its rows and columns balanced to the
+    closures (`balance`), then push-pull. Returns (SolveResult, row scale, source scale, cut sums)."""
+    gatherer = Gatherer(tree, links, specular.weights() if specular is not None else None)
+    scale, src_scale, cut, _ = balance(tree, gatherer, closure, opaque)
+    result = solve_push_pull(tree, gatherer, rho=rho, emit=emit, direct=direct, closure=scale,
+                             source_scale=src_scale, send_emission=send_emission, B0=B0,
+                             tolerance=tolerance, max_sweeps=max_sweeps)
+    return result, scale, src_scale, cut
+
+
+def resolve_hierarchy(kept: HierarchyResult, *, closure, rho, emit, direct, tolerance: float = 1e-4,
+                      max_sweeps: int = 10_000, send_emission: bool = True, opaque=None,
+                      B0=None) -> HierarchyResult:
+    """The system again on ``kept``'s tree and links (a `solve_hierarchy` result of the same mesh,
+    no mirrors or panes) with a new first shot ``direct`` (ne, 3) lux: no refinement, no
+    visibility rays; ``B0`` (ne, 3) the first guess (the last solution). What a zone of a
+    building does in its later exchange rounds, where only the light through its openings
+    changed (`radiosity.transport.zone_hierarchy`). The record is ``kept``'s, its error
+    estimate and timings this solve's."""
+    t0 = time.perf_counter()
+    tree, links = kept.tree, kept.links
+    opaque = np.ones(len(closure), bool) if opaque is None else np.asarray(opaque, dtype=bool)
+    result, scale, src_scale, cut = _solve_links(tree, links, None, closure, opaque, rho=np.asarray(rho, np.float64),
+                                                 emit=np.asarray(emit, np.float64),
+                                                 direct=np.asarray(direct, np.float64), send_emission=send_emission,
+                                                 B0=B0, tolerance=tolerance, max_sweeps=max_sweeps)
+    link_error = kept.record.get("closure_deviation", {}).get("mean", 0.0)
+    record = {**kept.record, "error_estimate": float(max(result.error_bound, link_error)),
+              "solver_error_bound": float(result.error_bound), "resolved": True,
+              "timings": {"solve": time.perf_counter() - t0, "total": time.perf_counter() - t0}}
+    return HierarchyResult(B=result.B, H=result.H, closure=scale, cut_sum=cut, source_scale=src_scale,
+                           iterations=result.iterations, residual=result.residual, error_bound=result.error_bound,
+                           converged=result.converged, method=result.method, record=record, tree=tree, links=links)
