@@ -203,8 +203,12 @@ class ZonedSolve:
     mesh's, assembled from the zones' (what the first shot and the energy balance read)."""
 
     def __init__(self, client, mesh, plan, settings, backend, spec, *, gl=None, use_cache=True,
-                 cache_folder=None, say=None):
+                 cache_folder=None, say=None, transport: str = "matrix"):
         self.client, self.mesh, self.plan, self.settings = client, mesh, plan, settings
+        #: "matrix" (each zone's rows, `build_zone`) or "hierarchical" (each zone's own hierarchy,
+        #: `radiosity.transport.zone_hierarchy`)
+        self.transport = transport
+        self.refined_with = {}  # (zone, key): the values a zone's links were refined under
         self.say = say or (lambda msg: None)
         self.backend = backend
         self.stats = {}  # what the summary reads of an operator (no mirror passes counted here)
@@ -228,7 +232,7 @@ class ZonedSolve:
         self._build_args = (spec, gl, use_cache, cache_folder)
         self.states = [self._submit_build(z) for z in range(plan.count)]
         wait(self.states)
-        summaries = client.gather([client.submit(ZoneRows.summary, s, **self._pin(z), retries=2, pure=False)
+        summaries = client.gather([client.submit(_zone_summary, s, **self._pin(z), retries=2, pure=False)
                                    for z, s in enumerate(self.states)])
         self.coupled = [s["coupled"] for s in summaries]
         self.colours = colour_classes(self.coupled)
@@ -245,6 +249,8 @@ class ZonedSolve:
                                   "rss_growth_bytes": int(s["rss_growth_bytes"]),
                                   "patches": int(len(plan.patches(z))),
                                   "sees": [plan.names[w] for w in s["coupled"]]})
+            if self.transport == "hierarchical":
+                self.per_zone[-1].update({"links": 0, "links_per_element": 0.0, "rays": int(s["record"]["rays"])})
             self.say(f"zone {plan.names[z]}: {len(elems)} elements on {s['worker']}, "
                      f"{s['form_factor_seconds']:.1f} s, sees {', '.join(plan.names[w] for w in s['coupled']) or 'none'}")
         first = summaries[0]["record"] if summaries else {}
@@ -256,6 +262,11 @@ class ZonedSolve:
     def _submit_build(self, z: int):
         """Zone ``z``'s `build_zone` task, on its home worker."""
         spec, gl, use_cache, cache_folder = self._build_args
+        if self.transport == "hierarchical":
+            from radiosity.transport.zone_hierarchy import build_zone_hierarchy
+
+            return self.client.submit(build_zone_hierarchy, self._shared[0], self.plan.patch_zone, z, self.settings,
+                                      **self._pin(z), retries=2, pure=False)
         return self.client.submit(build_zone, self._shared[0], self.plan.patch_zone, z, self.settings,
                                   self.backend, spec, gl=gl, use_cache=use_cache, cache_folder=cache_folder,
                                   **self._pin(z), retries=2, pure=False)
@@ -303,10 +314,23 @@ class ZonedSolve:
             return {}
         return {"workers": [self.home[z]], "allow_other_workers": True}
 
-    def solve(self, shot, materials, settings) -> tuple[np.ndarray, np.ndarray, dict, dict]:
+    def _round_task(self, z: int, values, rhs, emit, materials, settings, key: str):
+        """Zone ``z``'s round task on its home worker: `solve_zone` (its rows) or
+        `solve_zone_hierarchy` (its hierarchy, kept per right-hand side ``key``)."""
+        if self.transport == "hierarchical":
+            from radiosity.transport.zone_hierarchy import solve_zone_hierarchy
+
+            return self.client.submit(solve_zone_hierarchy, self.states[z], values, rhs, emit, materials, settings,
+                                      light=key, refined_with=self.refined_with.get((z, key)), **self._pin(z),
+                                      retries=2, pure=False)
+        return self.client.submit(solve_zone, self.states[z], values, rhs, emit, materials, settings,
+                                  **self._pin(z), retries=2, pure=False)
+
+    def solve(self, shot, materials, settings, *, key: str = "light") -> tuple[np.ndarray, np.ndarray, dict, dict]:
         """(H (ne, C) lux, B (ne, C) lm/m2, the solver's record, the zones' record) of the
-        first shot ``shot`` (``direct``, ``emit_direct``) by block Gauss-Seidel rounds."""
-        client, plan, mesh = self.client, self.plan, self.mesh
+        first shot ``shot`` (``direct``, ``emit_direct``) by block Gauss-Seidel rounds; ``key``
+        names the right-hand side (a zone's hierarchy keeps links for each)."""
+        plan, mesh = self.plan, self.mesh
         direct = np.asarray(shot.direct)
         emit_direct = getattr(shot, "emit_direct", None)
         C = direct.shape[1]
@@ -328,13 +352,18 @@ class ZonedSolve:
             flux = np.zeros(plan.count)
             for group in self.colours:
                 sent = values.copy()
-                futures = {z: client.submit(solve_zone, self.states[z], sent, rhs[z], emits[z], materials,
-                                            settings, **self._pin(z), retries=2, pure=False)
-                           for z in group}
+                futures = {z: self._round_task(z, sent, rhs[z], emits[z], materials, settings, key) for z in group}
                 for z, fut in futures.items():
-                    res = self._round_result(z, fut, lambda z=z: client.submit(
-                        solve_zone, self.states[z], sent, rhs[z], emits[z], materials, settings, **self._pin(z),
-                        retries=2, pure=False))
+                    res = self._round_result(z, fut, lambda z=z: self._round_task(
+                        z, sent, rhs[z], emits[z], materials, settings, key))
+                    if res.get("refined"):
+                        self.refined_with[(z, key)] = sent
+                    if "links" in res:  # a zone's hierarchy: its links, and the memory they took
+                        p = self.per_zone[z]
+                        p.update({"links": res["links"], "links_per_element": res["links_per_element"],
+                                  "bytes": int(res["bytes"])})
+                        p["rss_growth_bytes"] += max(0, int(res["rss_bytes"]) - p["rss_bytes"])
+                        p["rss_bytes"] = max(p["rss_bytes"], int(res["rss_bytes"]))
                     H[elems[z]], B[elems[z]] = res["H"], res["B"]
                     values[patches[z]] = res["values"]
                     flux[z] = res["flux"]
@@ -360,6 +389,12 @@ class ZonedSolve:
                   "error_estimate": max([*(r["error_estimate"] for r in done), change]),
                   "converged": bool(change < settings.tolerance and all(r["converged"] for r in done)),
                   "tolerance": settings.tolerance, "sweeps": [int(r["iterations"]) for r in done]}
+        if self.transport == "hierarchical":  # summary.json "transport": the zones' links together
+            links = int(sum(p["links"] for p in self.per_zone))
+            solver["transport"] = {"method": "hierarchical", "zoned": True, "links": links,
+                                   "links_per_element": links / max(int((~self.hidden).sum()), 1),
+                                   "bytes": int(sum(p["bytes"] for p in self.per_zone)), "rounds": rounds,
+                                   "error_estimate": solver["error_estimate"]}
         zones = {"count": plan.count, "rounds": rounds, "change": change, "method": plan.method,
                  "history": history, "converged": bool(change < settings.tolerance),
                  "exchanged_lm": float(flux_prev.sum()) if flux_prev is not None else 0.0,
@@ -371,6 +406,11 @@ class ZonedSolve:
         for f in [*self.states, *self._shared]:
             f.release()
         self.states = []
+
+
+def _zone_summary(state) -> dict:
+    """A zone state's `summary` (rows or hierarchy), run where the state lives."""
+    return state.summary()
 
 
 def _worker_name() -> str:
