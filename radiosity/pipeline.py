@@ -80,8 +80,10 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     daylight, sun = scene_light(scene)
     backend = resolve_backend(settings.backend, gl)
     # the transport chosen (auto: the hierarchy where the matrix won't fit), by its guard; summary: `asked`
-    settings, asked = choose_and_check(scene, settings, backend=backend, mirrors=has_kind(scene.materials, MIRROR),
-                                panes=has_kind(scene.materials, PANE)), settings
+    # a zoned scene is sized per zone, by the method each zone's worker uses (radiosity.zoning)
+    settings, asked = settings if settings.zones != "none" else choose_and_check(
+        scene, settings, backend=backend, mirrors=has_kind(scene.materials, MIRROR),
+        panes=has_kind(scene.materials, PANE)), settings
     hierarchical = settings.transport == "hierarchical"
     plan = first_shot.plan_light(scene, settings, dim=dim, daylight=daylight, sun=sun, timer=timer)
     if plan.trace is not None:

@@ -144,3 +144,67 @@ def choose_transport(scene, settings, *, memory: int | None = None, backend: str
     except InputError:
         return "hierarchical"
     return "matrix"
+
+
+@dataclass(frozen=True)
+class ZoneBudget:
+    """The zoned solve's transport and what each zone's worker would hold by it.
+
+    transport : "matrix" | "hierarchical"; zone_bytes : (nz,) bytes each zone's worker would
+    need (its rows, or its hierarchy and coupling); budget_bytes : what one worker is given."""
+
+    transport: str
+    zone_bytes: tuple
+    budget_bytes: float
+
+
+def zone_bytes(transport: str, elements: int, patches: int, n_patches: int, settings, *, backend: str,
+               mirrors: bool = False, panes: bool = False) -> float:
+    """Bytes a zone of ``elements`` elements and ``patches`` patches of a mesh of ``n_patches``
+    would hold on its worker: by the matrix, its rows against every patch (the row bound of
+    ``backend``, `radiosity.mesh.budget`); by the hierarchy, its tree and links (`HierarchyEstimate`)
+    and its coupling to the other zones (at most its rows' bound)."""
+    bound = budget.row_entries_bound(backend, settings, mirrors=mirrors, panes=panes)
+    rows = budget.Estimate(settings.max_patch_area, settings.max_element_area, patches=float(n_patches),
+                           elements=float(elements), row_entries=bound.entries, backend=backend)
+    if transport == "matrix":
+        return rows.bytes
+    return HierarchyEstimate(elements=float(elements), patches=float(patches)).bytes + \
+        budget.FF_ENTRY_BYTES * rows.entries
+
+
+def choose_and_check_zones(scene, settings, sizes, n_patches: int, *, backend: str, workers: int,
+                           mirrors: bool = False, panes: bool = False, memory: int | None = None) -> ZoneBudget:
+    """The zoned solve's transport, sized per zone: ``sizes`` [(name, elements, patches)] of the
+    zones of a mesh of ``n_patches`` patches, ``workers`` of them held at once on this machine.
+    ``settings.transport`` "auto" takes the hierarchy where the largest zone has more than
+    AUTO_HIERARCHY_ELEMENTS elements or its rows would not fit a worker, else the matrix; mirrors
+    or panes keep the matrix (the zones' hierarchies do not carry them: `radiosity.zoning`).
+    Raises InputError (``solve.zones``) naming the zone and the bytes where a zone does not fit."""
+    from radiosity.scene.settings import AUTO_HIERARCHY_ELEMENTS
+
+    avail = budget.available_memory() if memory is None else int(memory)
+    share = budget.MEMORY_FRACTION * avail / max(1, min(int(workers), len(sizes)))
+    largest = max(sizes, key=lambda s: s[1])
+
+    def need(method):
+        return tuple(zone_bytes(method, e, p, n_patches, settings, backend=backend, mirrors=mirrors, panes=panes)
+                     for _, e, p in sizes)
+
+    transport = settings.transport
+    if mirrors or panes:
+        transport = "matrix"
+    elif transport == "auto":
+        transport = "hierarchical" if largest[1] > AUTO_HIERARCHY_ELEMENTS or max(need("matrix")) > share \
+            else "matrix"
+    zb = need(transport)
+    for (name, e, p), b in zip(sizes, zb):
+        if b > share:
+            what = ("its rows against every patch" if transport == "matrix" else
+                    "its tree, up to {LINKS_PER_ELEMENT_BOUND} links per element and the ray batches")
+            raise InputError(getattr(scene, "path", None), "solve.zones",
+                             f"zone {name!r} ({e} elements, {p} patches) by the {transport} transport would need "
+                             f"{_gb(b)} on its worker ({what.format(LINKS_PER_ELEMENT_BOUND=LINKS_PER_ELEMENT_BOUND)})"
+                             f"; {_gb(share)} is budgeted a worker ({min(int(workers), len(sizes))} at once of "
+                             f"{_gb(avail)} available): split it into more zones ([[zones]]) or raise max_element_area")
+    return ZoneBudget(transport=transport, zone_bytes=zb, budget_bytes=share)
