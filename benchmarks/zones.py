@@ -11,7 +11,15 @@ element (max, 95th percentile) and per surface (area-weighted mean illuminance, 
     python benchmarks/zones.py                          # the sample at its draft mesh, 2 workers
     python benchmarks/zones.py --max-patch-area 0.1 --workers 2
 
-Timings are noisy on a shared machine: compare the two rows of one run.
+The hierarchical column: the same zones with ``transport = "hierarchical"`` (each zone's own
+hierarchy on its worker, `radiosity.transport.zone_hierarchy`) against the whole scene by the
+hierarchy; per zone its links, links per element, seconds and the worker's memory. Every run's
+error is measured against the whole scene by the matrix (the exact system of the same mesh):
+each room's (surfaces named ROOM-...) mean illuminance and each surface's.
+
+    python benchmarks/zones.py --preset balanced --link-tolerance 1e-5
+
+Timings are noisy on a shared machine: compare the rows of one run.
 """
 
 from __future__ import annotations
@@ -34,9 +42,30 @@ def _rss() -> int:
     return int(psutil.Process().memory_info().rss)
 
 
+def _errors(sol, ref, labels) -> tuple[float, float, float]:
+    """(worst room, worst surface, element p95) relative error of ``sol``'s illuminance against
+    ``ref``'s (area-weighted means)."""
+    vis = ~ref.hidden
+    Hr, Hs = ref.irradiance[:, 1], sol.irradiance[:, 1]
+
+    def worst(groups):
+        out = 0.0
+        for g in np.unique(groups[vis]):
+            sel = vis & (groups == g)
+            a = ref.area[sel]
+            out = max(out, abs((a * Hs[sel]).sum() / (a * Hr[sel]).sum() - 1))
+        return out
+
+    rooms = np.array([labels[s].split("-")[0] for s in ref.surface_id])
+    rel = np.abs(Hs[vis] - Hr[vis]) / np.maximum(Hr[vis], 1e-12)
+    return worst(rooms), worst(ref.surface_id), float(np.percentile(rel, 95))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--preset", default=None, help="the scene's preset unless given (draft, balanced, ...)")
+    ap.add_argument("--link-tolerance", type=float, default=None, help="the hierarchy's (default: the preset's)")
     ap.add_argument("--max-patch-area", type=float, default=None, help="m2 (default: the scene's preset)")
     ap.add_argument("--elements-per-patch", type=int, default=1)
     args = ap.parse_args()
@@ -50,58 +79,59 @@ def main():
 
     scene = load_scene(SCENE)
     over = {}
+    if args.preset:
+        over["preset"] = args.preset
+    if args.link_tolerance:
+        over["link_tolerance"] = args.link_tolerance
     if args.max_patch_area:
-        over = {"max_patch_area": args.max_patch_area,
-                "max_element_area": args.max_patch_area / args.elements_per_patch}
-    whole_settings = scene_settings(scene, zones="none", **over)
-    zoned_settings = scene_settings(scene, **over)
-
-    rss0 = _rss()
-    t0 = time.perf_counter()
-    whole = solve_scene(scene, whole_settings, workers=1)  # one process (its rows cached for the bytes)
-    t_whole = time.perf_counter() - t0
-    rss_whole = _rss() - rss0
+        over.update(max_patch_area=args.max_patch_area, max_element_area=args.max_patch_area / args.elements_per_patch)
+    labels = [s.label for s in scene.surfaces]
+    runs = {}
+    for name, zones, transport, workers in (("whole matrix", "none", "matrix", 1), ("zoned matrix", None, "matrix", 0),
+                                            ("whole hierarchy", "none", "hierarchical", 1),
+                                            ("zoned hierarchy", None, "hierarchical", 0)):
+        settings = scene_settings(scene, transport=transport, **({"zones": zones} if zones else {}), **over)
+        rss0 = _rss()
+        t0 = time.perf_counter()
+        sol = solve_scene(scene, settings, workers=workers or args.workers, use_cache=zones is not None)
+        runs[name] = (sol, time.perf_counter() - t0, _rss() - rss0, settings)
+    whole, _, _, whole_settings = runs["whole matrix"]
     mesh = build_mesh(scene, whole_settings.max_patch_area, whole_settings.max_element_area)
-    ff, _ = form_factors(mesh, whole_settings, backend=whole.summary["form_factors"]["backend"])
+    ff, _ = form_factors(mesh, whole_settings, backend=whole.summary["form_factors"]["backend"])  # cached: bytes
     whole_bytes = sum(int(a.nbytes) for a in (ff.matrix.data, ff.matrix.indices, ff.matrix.indptr))
 
-    t0 = time.perf_counter()
-    zoned = solve_scene(scene, zoned_settings, workers=args.workers, use_cache=False)
-    t_zoned = time.perf_counter() - t0
-    z = zoned.summary["zones"]
-    tw, tz = whole.summary["timings"], zoned.summary["timings"]
-
     print(f"{SCENE.relative_to(ROOT)}: {mesh.n_patches} patches, {mesh.n_elements} elements, "
-          f"backend {whole.summary['form_factors']['backend']}, tolerance {whole_settings.tolerance:g}")
-    print(f"zones: {z['count']} ({z['method']}) on {args.workers} workers, {z['rounds']} rounds, "
-          f"last change {z['change']:.2e}, {z['exchanged_lm']:.1f} lm through the openings\n")
-    print("| run | wall s | form factors s | solve s | rows bytes | memory added |")
-    print("|---|---|---|---|---|---|")
-    print(f"| whole, 1 process | {t_whole:.2f} | {tw['form_factors']:.2f} | {tw['solve']:.2f} | "
-          f"{whole_bytes / 1e6:.2f} MB | {rss_whole / 1e6:.0f} MB (this process) |")
-    print(f"| zoned, {args.workers} workers (cluster start included) | {t_zoned:.2f} | {tz['form_factors']:.2f} | "
-          f"{tz['solve']:.2f} | {sum(p['bytes'] for p in z['per_zone']) / 1e6:.2f} MB in all | "
-          f"max {max(p['rss_growth_bytes'] for p in z['per_zone']) / 1e6:.0f} MB a zone |\n")
-    print("| zone | elements | worker | form factors s | solve s (all rounds) | seconds | rows bytes | of the whole's | "
-          "worker memory added | worker RSS |")
+          f"backend {whole.summary['form_factors']['backend']}, tolerance {whole_settings.tolerance:g}, "
+          f"link_tolerance {whole_settings.link_tolerance:g}, rays {whole_settings.rays}")
+    for name in ("zoned matrix", "zoned hierarchy"):
+        z = runs[name][0].summary["zones"]
+        print(f"{name}: {z['count']} zones ({z['method']}) on {args.workers} workers, transport {z['transport']}, "
+              f"{z['rounds']} rounds, last change {z['change']:.2e}, {z['exchanged_lm']:.1f} lm through the openings")
+    print("\n| run | wall s | form factors s | solve s | links | bytes kept | memory added | worst room | "
+          "worst surface | element p95 |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for p in z["per_zone"]:
-        print(f"| {p['name']} | {p['elements']} | {p['worker'].rsplit(':', 1)[-1]} | {p['form_factor_seconds']:.2f} | "
-              f"{p['solve_seconds']:.2f} | {p['seconds']:.2f} | {p['bytes'] / 1e6:.3f} MB | "
-              f"{100 * p['bytes'] / whole_bytes:.0f} % | {p['rss_growth_bytes'] / 1e6:.0f} MB | "
-              f"{p['rss_bytes'] / 1e6:.0f} MB |")
-
-    vis = ~whole.hidden
-    Hw, Hz = whole.irradiance[vis, 1], zoned.irradiance[vis, 1]
-    rel = np.abs(Hz - Hw) / np.maximum(Hw, 1e-12)
-    worst = 0.0
-    for s in np.unique(whole.surface_id[vis]):
-        sel = whole.surface_id[vis] == s
-        a = whole.area[vis][sel]
-        ew, ez = (a * Hw[sel]).sum() / a.sum(), (a * Hz[sel]).sum() / a.sum()
-        worst = max(worst, abs(ez - ew) / ew)
-    print(f"\nzoned against whole: per element max {100 * rel.max():.4f} %, 95th percentile "
-          f"{100 * np.percentile(rel, 95):.4f} %; per surface max {100 * worst:.4f} %")
+    for name, (sol, wall, rss, _) in runs.items():
+        t = sol.summary["timings"]
+        tr = sol.summary.get("transport") or {}
+        z = sol.summary.get("zones")
+        kept = sum(p["bytes"] for p in z["per_zone"]) if z else tr.get("bytes", whole_bytes)
+        mem = (f"max {max(p['rss_growth_bytes'] for p in z['per_zone']) / 1e6:.0f} MB a zone's worker" if z
+               else f"{rss / 1e6:.0f} MB (this process)")
+        room, surf, p95 = _errors(sol, whole, labels)
+        links = tr.get("links", "")
+        print(f"| {name} | {wall:.2f} | {t.get('form_factors', 0):.2f} | {t.get('solve', 0):.2f} | {links} | "
+              f"{kept / 1e6:.2f} MB | {mem} | {100 * room:.3f} % | {100 * surf:.3f} % | {100 * p95:.3f} % |")
+    zm, zh = runs["zoned matrix"][0].summary["zones"], runs["zoned hierarchy"][0].summary["zones"]
+    print("\n| zone | elements | matrix: rows bytes | of the whole's | seconds | worker memory added | "
+          "hierarchy: links | links/el | seconds | bytes kept | worker memory added | worker RSS |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for m, h in zip(zm["per_zone"], zh["per_zone"]):
+        print(f"| {m['name']} | {m['elements']} | {m['bytes'] / 1e6:.3f} MB | {100 * m['bytes'] / whole_bytes:.0f} % | "
+              f"{m['seconds']:.2f} | {m['rss_growth_bytes'] / 1e6:.0f} MB | {h['links']} | "
+              f"{h['links_per_element']:.1f} | {h['seconds']:.2f} | {h['bytes'] / 1e6:.2f} MB | "
+              f"{h['rss_growth_bytes'] / 1e6:.0f} MB | {h['rss_bytes'] / 1e6:.0f} MB |")
+    print("\nerrors against the whole scene by the matrix (area-weighted mean illuminance per room, per surface; "
+          "per element the 95th percentile)")
 
 
 if __name__ == "__main__":

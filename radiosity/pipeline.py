@@ -32,7 +32,7 @@ from radiosity.results.solution import Solution
 from radiosity.scene.materials import MIRROR, PANE, has_kind, has_specular, specular_patches
 from radiosity.scene.settings import Settings, settings_for
 from radiosity.transport import first_shot, system
-from radiosity.transport.hierarchy.memory import choose_and_check
+from radiosity.transport.hierarchy.memory import check_zoned_mesh, choose_and_check
 from radiosity.transport.hierarchy.stage import leaf_stage
 from radiosity.zoning import solve_zoned
 from radiosity.transport.caustic_stage import caustics_writer
@@ -81,6 +81,8 @@ def _solve(scene, settings: Settings, *, workers=None, progress=False, use_cache
     backend = resolve_backend(settings.backend, gl)
     # the transport chosen (auto: the hierarchy where the matrix won't fit), by its guard; summary: `asked`
     # a zoned scene is sized per zone, by the method each zone's worker uses (radiosity.zoning)
+    if settings.zones != "none":
+        check_zoned_mesh(scene, settings)
     settings, asked = settings if settings.zones != "none" else choose_and_check(
         scene, settings, backend=backend, mirrors=has_kind(scene.materials, MIRROR),
         panes=has_kind(scene.materials, PANE)), settings

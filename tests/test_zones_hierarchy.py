@@ -74,8 +74,9 @@ SILL = ('[[surfaces]]\nname = "lit-sill"\npolygon = [[3, 1.05, 0], [3.1, 1.05, 0
 def test_furnace_split_into_two_zones_through_a_door(write_scene):
     """A furnace (every surface rho = 0.5, emittance 100 lm/m2, closed: the door's threshold
     modelled) cut into two zones through the door, each zone its own hierarchy: B = E / (1 - rho) = 200 lm/m2 at every
-    element within 1 % and on average within 0.1 % (the zone's links sum to the share of its
-    rays landing at home, the coupling to the rest: together its whole closure, 1 here)."""
+    element within 1 % and on average within 0.1 % (measured 1.6e-8 and 7e-9: the zone's links
+    sum to the share of its rays landing at home, the coupling the rest: together its whole
+    closure, 1 here, so the exchange's convergence is all that is left)."""
     from radiosity.pipeline import solve_scene
     from radiosity.scene.load import load_scene
 
@@ -197,3 +198,20 @@ def test_sample_building_zoned_hierarchy_on_two_workers(tmp_path):
         assert abs(e["zoned"] / e["matrix"] - 1) < 5e-3, (r, e)
         if r in lit:
             assert abs(e["zoned"] / e["hier"] - 1) < 5e-3, (r, e)
+
+
+def test_a_zoned_mesh_that_cannot_fit_is_refused_before_meshing(write_scene):
+    """`check_zoned_mesh`: a zoned scene whose mesh (held whole by the driver and each worker)
+    would not fit is refused naming its bytes, before any meshing."""
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene.errors import InputError
+    from radiosity.scene.load import load_scene
+    from radiosity.transport.hierarchy.memory import check_zoned_mesh
+
+    scene = load_scene(write_scene(two_rooms() + _by_hand()))
+    settings = scene_settings(scene)
+    assert check_zoned_mesh(scene, settings, memory=16 * 2 ** 30) > 0
+    with pytest.raises(InputError) as err:
+        check_zoned_mesh(scene, scene_settings(scene, max_patch_area=1e-5, max_element_area=1e-5),
+                         memory=2 ** 30)
+    assert "solve.max_element_area" in str(err.value) and "GB" in str(err.value)

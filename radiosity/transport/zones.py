@@ -362,6 +362,7 @@ class ZonedSolve:
                         p = self.per_zone[z]
                         p.update({"links": res["links"], "links_per_element": res["links_per_element"],
                                   "bytes": int(res["bytes"])})
+                        p["refinements"] = p.get("refinements", 0) + int(bool(res["refined"]))
                         p["rss_growth_bytes"] += max(0, int(res["rss_bytes"]) - p["rss_bytes"])
                         p["rss_bytes"] = max(p["rss_bytes"], int(res["rss_bytes"]))
                     H[elems[z]], B[elems[z]] = res["H"], res["B"]

@@ -208,3 +208,22 @@ def choose_and_check_zones(scene, settings, sizes, n_patches: int, *, backend: s
                              f"; {_gb(share)} is budgeted a worker ({min(int(workers), len(sizes))} at once of "
                              f"{_gb(avail)} available): split it into more zones ([[zones]]) or raise max_element_area")
     return ZoneBudget(transport=transport, zone_bytes=zb, budget_bytes=share)
+
+
+def check_zoned_mesh(scene, settings, *, memory: int | None = None) -> float:
+    """Raise InputError (``solve.max_element_area``) where the mesh of a zoned scene, which the
+    driver holds whole (its workers a copy each), would not fit: the mesh bytes once per worker
+    and the driver, before any meshing; else those bytes (the zones' own transports are sized
+    after meshing, `choose_and_check_zones`)."""
+    est = estimate(scene, settings)
+    avail = budget.available_memory() if memory is None else int(memory)
+    allowed = budget.MEMORY_FRACTION * avail
+    need = est.mesh_bytes * 2 + budget.WORKING_BYTES  # the driver's and one worker's copy at least
+    if need <= allowed:
+        return need
+    unit2 = float(getattr(scene, "unit_scale", 1.0)) ** 2
+    raise InputError(getattr(scene, "path", None), "solve.max_element_area",
+                     f"a zoned solve at max_element_area = {settings.max_element_area / unit2:.3g} would make about "
+                     f"{est.elements:.3g} elements, whose mesh the driver and each worker hold whole: "
+                     f"{_gb(need)} for two copies and the ray batches, over the {_gb(allowed)} budgeted of "
+                     f"{_gb(avail)} available; raise max_element_area")
