@@ -215,3 +215,44 @@ def test_a_zoned_mesh_that_cannot_fit_is_refused_before_meshing(write_scene):
         check_zoned_mesh(scene, scene_settings(scene, max_patch_area=1e-5, max_element_area=1e-5),
                          memory=2 ** 30)
     assert "solve.max_element_area" in str(err.value) and "GB" in str(err.value)
+
+
+def test_a_zones_coupling_through_the_door_is_the_door_area(write_scene):
+    """The coupling F_zw from a zone's own rays against the closed form: with the threshold
+    modelled, all that a zone's elements see of the other room they see through the door, so
+    sum_e A_e sum_p F_zw[e, p] = A_door x F(door -> the zone) = A_door = 0.9 x 2.1 m2 (the door's
+    plane sees only the zone on its side): within 1.5 % for each zone (1024 rays an element
+    on the polygons that see the door; measured -0.52 % lit, -0.02 % dark). The state survives pickling
+    (a zone moved to another worker) and, refined under the same light, solves to the same answer."""
+    import pickle
+
+    from radiosity.mesh.build import build_mesh
+    from radiosity.mesh.zones import named_zones
+    from radiosity.pipeline import scene_settings
+    from radiosity.scene.load import load_scene
+    from radiosity.transport.system import scene_materials
+    from radiosity.transport.zone_hierarchy import build_zone_hierarchy, solve_zone_hierarchy
+
+    bulb = '[[luminaires]]\nname = "bulb"'
+    src = _rooms("hierarchical", _by_hand()).replace(bulb, SILL + bulb)
+    src = src.replace('"lit-head"]', '"lit-head", "lit-sill"]')
+    scene = load_scene(write_scene(src))
+    settings = scene_settings(scene)
+    mesh = build_mesh(scene, settings.max_patch_area, settings.max_element_area)
+    plan = named_zones(scene, mesh)
+    assert plan.names == ("lit", "dark")
+    states = [build_zone_hierarchy(mesh, plan.patch_zone, z, settings) for z in range(2)]
+    for st in states:
+        through = float((st.mesh.elem_area * np.asarray(st.outside.sum(axis=1)).ravel()).sum())
+        assert abs(through / (0.9 * 2.1) - 1) < 1.5e-2, through
+        assert np.allclose(st.rowsum[~st.hidden], 1.0, atol=1e-9)  # closed: home share + coupling = 1
+    lit = states[0]
+    materials = scene_materials(scene.materials)
+    values = np.full((mesh.n_patches, 3), 10.0)
+    direct = np.full((len(lit.elems), 3), 50.0)
+    first = solve_zone_hierarchy(lit, values, direct, None, materials, settings)
+    moved = pickle.loads(pickle.dumps(lit))
+    assert moved.kept == {} and moved._engine is None
+    again = solve_zone_hierarchy(moved, values, direct, None, materials, settings, refined_with=values)
+    assert again["links"] == first["links"]
+    assert np.allclose(again["H"], first["H"], rtol=1e-6)
