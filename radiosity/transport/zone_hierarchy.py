@@ -11,7 +11,9 @@ element-to-patch light the matrix zones keep in `ZoneRows.outside`, estimated fr
 Rounds (`solve_zone_hierarchy`): the first shot plus F_zw ``values`` (the light through the
 openings) solved by `radiosity.transport.hierarchy.transport.solve_hierarchy` on the zone's
 sub-mesh: its tree over the zone's elements only, links among its own nodes only, their
-visibility rays traced in the whole scene's engine. The tree and links are kept on the worker
+visibility rays traced in the whole scene's engine (the driver has every zone refine under its own
+first shot side by side before the exchange rounds, `ZonedSolve._refine_at_once`). The tree and
+links are kept on the worker
 (`ZoneHierarchy.kept`) and later rounds solve again on them (`resolve_hierarchy`: no
 refinement, no rays, warm-started from the last radiosity), unless the light the zone sends
 has grown by more than `REFINE_GROWTH` times what its links were refined for: then the links

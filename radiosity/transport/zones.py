@@ -326,6 +326,29 @@ class ZonedSolve:
         return self.client.submit(solve_zone, self.states[z], values, rhs, emit, materials, settings,
                                   **self._pin(z), retries=2, pure=False)
 
+    def _refine_at_once(self, rhs, emits, values, materials, settings, key: str) -> np.ndarray:
+        """Round 0 of the zones' hierarchies: every zone not yet refined for ``key`` refines its
+        links under its own first shot, all zones side by side (no light is exchanged yet, so
+        no zone waits on another); the rounds then mostly solve again on the kept links (a zone
+        lit mainly through its openings refines again there, its light having grown). Returns
+        the seconds per zone (nz,)."""
+        sent = np.zeros_like(values)
+        todo = [z for z in range(self.plan.count) if (z, key) not in self.refined_with]
+        futures = {z: self._round_task(z, sent, rhs[z], emits[z], materials, settings, key) for z in todo}
+        seconds = np.zeros(self.plan.count)
+        for z, fut in futures.items():
+            res = self._round_result(z, fut, lambda z=z: self._round_task(z, sent, rhs[z], emits[z], materials,
+                                                                          settings, key))
+            if res.get("refined"):
+                self.refined_with[(z, key)] = sent
+                self.per_zone[z]["refinements"] = self.per_zone[z].get("refinements", 0) + 1
+            seconds[z] = res["seconds"]
+            fut.release()
+        if todo:
+            self.say(f"zones' links refined side by side under their own first shots: "
+                     f"{sum(1 for z in todo if (z, key) in self.refined_with)} of {len(todo)} zones lit")
+        return seconds
+
     def solve(self, shot, materials, settings, *, key: str = "light") -> tuple[np.ndarray, np.ndarray, dict, dict]:
         """(H (ne, C) lux, B (ne, C) lm/m2, the solver's record, the zones' record) of the
         first shot ``shot`` (``direct``, ``emit_direct``) by block Gauss-Seidel rounds; ``key``
@@ -347,6 +370,8 @@ class ZonedSolve:
         change, rounds, records = 1.0, 0, [None] * plan.count
         solve_seconds = np.zeros(plan.count)
         history = []
+        if self.transport == "hierarchical":
+            solve_seconds += self._refine_at_once(rhs, emits, values, materials, settings, key)
         while rounds < MAX_ROUNDS:
             rounds += 1
             flux = np.zeros(plan.count)
