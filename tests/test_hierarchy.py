@@ -437,6 +437,29 @@ def test_hierarchical_matches_matrix_per_surface(tmp_path):
         assert abs(sol.summary["energy"]["relative_residual"]) < 0.005
 
 
+def test_office_dim_receivers_match_matrix_per_surface():
+    """The office sample room at the balanced preset, one element per patch (like against like):
+    its two emitting ceiling panels, lit only by the room and mostly by the top of the wall beside
+    each (bright where the panel lights it: the source's mean is not what the panel sees), and
+    every other surface, within SURFACE_TOLERANCE of the matrix path. Before the
+    receiver-relative threshold (transport.receiver_thresholds) the panels were 1.5 % and 1.4 %
+    low; measured 0.85 % and 0.6 % (a matrix finer than both, 4 x the elements and 4096 rays,
+    puts the matrix here 0.4-0.7 % low itself, docs/large-scenes.md)."""
+    from pathlib import Path
+
+    scene = load_scene(Path(__file__).resolve().parent.parent / "sample_rooms" / "office" / "scene.toml")
+    sols = {}
+    for transport in ("matrix", "hierarchical"):
+        st = scene_settings(scene, transport=transport, backend="raycast")
+        st = dataclasses.replace(st, max_patch_area=st.max_element_area)
+        sols[transport] = solve_scene(scene, st, workers=1, use_cache=False)
+    n = len(scene.surfaces)
+    em, eh = _surface_means(sols["matrix"], n), _surface_means(sols["hierarchical"], n)
+    rel = np.abs(eh / em - 1.0)
+    assert rel.max() < SURFACE_TOLERANCE, dict(zip([s.label for s in scene.surfaces], rel.round(4)))
+    assert abs(sols["hierarchical"].summary["energy"]["relative_residual"]) < 0.001
+
+
 # --- through the command line ------------------------------------------------------------------
 
 BOX_ROOM = """

@@ -34,7 +34,12 @@ The oracle, with b_s the largest radiosity among the source's leaves: b_s A_r ti
 of the range of the factor over the receiver's sample points (refine the receiver where it
 varies across it: its leaves inherit the average), the range over the source's points (its parts
 send unequally: refine it; a bright spot in it would send with the average), and BF_SHARE F
-(Hanrahan's BF, scaled).
+(Hanrahan's BF, scaled). A second test is relative to the receiver (its threshold per receiver
+node, `radiosity.transport.hierarchy.transport.receiver_thresholds`): the range of the source's
+leaves' radiosity times A_r times the factor's range over the source's points, the most that
+sending the source's mean can be off where the bright part of the source is the part the
+receiver sees best (a wall lit at its top, seen by the ceiling panel beside it); above it the
+source is split.
 """
 
 from __future__ import annotations
@@ -328,7 +333,9 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, n_corners, has_outline, 
              radius, Gr, Gs, mirror, b_oracle, eps, out_f, out_err, out_status):  # pragma: no cover
     """Factors (m, 6), oracle power (m,) and status (m,) of candidate links (rs[i], ss[i])
     (see the module docstring); b_oracle (n, 2) each node's largest luminous radiosity and the
-    range of its leaves' (lm/m2), eps the power threshold (lm).
+    range of its leaves' (lm/m2); eps (n, 2) per receiver node, lm: the threshold of the oracle's
+    error, and of the error of sending the source's mean where both its radiosity and the factor
+    vary across it (the source's radiosity range x the factor's range over its points).
 
     mirror : (10,) float64, all zero for straight links; else the reflector of a link by way of a
     mirror or pane: its plane's point (3), unit normal (3), aperture centre (3) and radius, Gs the
@@ -410,8 +417,11 @@ def classify(rs, ss, kind, lo, hi, polygon, elem, area, n_corners, has_outline, 
         err_s = power * spread[1]
         err = max(err_r, err_s, BF_SHARE * power * f_eff)
         out_err[t] = err
-        if err <= eps:
+        uneven = b_oracle[s, 1] * area[r] * spread[1] > eps[r, 1]
+        if err <= eps[r, 0] and not uneven:
             out_status[t] = FINAL
+        elif uneven and err <= eps[r, 0]:
+            out_status[t] = _split_varying(r, s, kind, False)
         elif max(err_r, err_s) >= BF_SHARE * power * f_eff:
             # the factor varies across one side more than the other: split that side
             out_status[t] = _split_varying(r, s, kind, err_r >= err_s)

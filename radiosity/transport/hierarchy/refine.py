@@ -6,7 +6,11 @@ its receiver's or its source's children, until every link carries at most ``eps`
 (B_s F_rs A_r, luminous). A kept link's visibility is then cast
 (`radiosity.transport.hierarchy.visibility`); one that is partly visible and carries more than
 PARTIAL_SHARE of ``eps`` is split again, on the receiver's side where it can be (a shadow's edge
-crosses it: the receiver shows it), one that is not visible at all is dropped.
+crosses it: the receiver shows it), one that is not visible at all is dropped. A partly visible
+link whose source's radiosity range times its factor exceeds the receiver-relative threshold
+(`radiosity.transport.hierarchy.transport.receiver_thresholds`) is split on the source's side:
+the shadow may fall on the source's dark part (the floor under a desk, seen from above past the
+desk), and the source's mean would then not be what passes.
 
 Candidates are processed depth first in chunks (memory stays bounded by the chunk size times the
 depth). `recheck` refines the kept links again after a solve, with the new radiosities: those
@@ -21,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from radiosity.transport.hierarchy import kernels as K
+from radiosity.transport.hierarchy.links import VIS_SCALE
 from radiosity.transport.hierarchy.tree import CLUSTER, LEAF, SAMPLES
 
 #: candidates classified per chunk
@@ -36,6 +41,28 @@ def _split_sides(rs, ss, kind, area):  # pragma: no cover - compiled
     for t in range(len(rs)):
         out[t] = K._split_side(rs[t], ss[t], kind, area)
     return out
+
+
+@njit(cache=True)
+def _split_source_first(rs, ss, kind):  # pragma: no cover - compiled
+    """(m,) SPLIT_S where the source is no leaf, else SPLIT_R where the receiver is none, else
+    FINAL."""
+    out = np.empty(len(rs), np.int8)
+    for t in range(len(rs)):
+        if kind[ss[t]] != LEAF:
+            out[t] = K.SPLIT_S
+        elif kind[rs[t]] != LEAF:
+            out[t] = K.SPLIT_R
+        else:
+            out[t] = K.FINAL
+    return out
+
+
+def _effective(tree, r, ff):
+    """(m,) the power-weighted factor of links to receivers r with factors ff (m, 1 or 6)."""
+    if ff.shape[1] == 1:
+        return ff[:, 0].astype(np.float64)
+    return (ff.astype(np.float64) * tree.axes[r]).sum(axis=1) / tree.area[r]
 
 
 @njit(cache=True)
@@ -62,14 +89,27 @@ class Refiner:
         self.max_links = max_links
         self._geometry = None
         self.specular = None  # a SpecularLinks casting the visibility of links by way of reflectors
-        self.stats = {"candidates": 0, "kept": 0, "occluded": 0, "split_partial": 0,
+        self.stats = {"candidates": 0, "kept": 0, "occluded": 0, "split_partial": 0, "split_shaded": 0,
                       "dense_visibility": 0, "classify_seconds": 0.0, "visibility_seconds": 0.0,
                       "capped": False}
 
-    def refine(self, rs, ss, b_oracle, eps: float, *, via: int = -1, factor=None) -> None:
+    def thresholds(self, eps) -> np.ndarray:
+        """(n, 2) the thresholds (lm) of a link to each receiver node (`kernels.classify`):
+        ``eps`` as given, or one float for the oracle's error (no threshold on the source's
+        unevenness)."""
+        if np.ndim(eps) == 0:
+            out = np.full((self.tree.n_nodes, 2), np.inf)
+            out[:, 0] = float(eps)
+            return out
+        return np.asarray(eps, dtype=np.float64)
+
+    def refine(self, rs, ss, b_oracle, eps, *, via: int = -1, factor=None) -> None:
         """Refine candidates (rs, ss) (m,) int64 under the oracle (b_oracle (n, 2): each node's
-        largest luminous radiosity and its leaves' range, lm/m2; eps lm). ``factor`` replaces the straight link factor for specular paths (via >= 0)."""
+        largest luminous radiosity and its leaves' range, lm/m2; eps lm, one float or (n, 2) per
+        receiver node, `thresholds`). ``factor`` replaces the straight link factor for specular
+        paths (via >= 0)."""
         t = self.tree
+        eps = self.thresholds(eps)
         stack = [(np.asarray(rs, np.int64), np.asarray(ss, np.int64))]
         while stack:
             r, s = stack.pop()
@@ -90,13 +130,14 @@ class Refiner:
                 t0 = time.perf_counter()
                 v = self._visibility(r[fin], s[fin], via)
                 # a heavy link whose few rays all agree: every pair of sample points again
-                sure = np.flatnonzero(((v <= 0) | (v >= 1)) & (err[fin] > PARTIAL_SHARE * eps)
+                heavy = err[fin] > PARTIAL_SHARE * eps[r[fin], 0]
+                sure = np.flatnonzero(((v <= 0) | (v >= 1)) & heavy
                                       & ((t.kind[r[fin]] != LEAF) | (t.kind[s[fin]] != LEAF)))
                 if len(sure):
                     v[sure] = self._visibility(r[fin[sure]], s[fin[sure]], via, dense=True)
                     self.stats["dense_visibility"] += len(sure)
                 self.stats["visibility_seconds"] += time.perf_counter() - t0
-                partial = (v > 0) & (v < 1) & (err[fin] > PARTIAL_SHARE * eps)
+                partial = (v > 0) & (v < 1) & heavy
                 if partial.any():
                     # a shadow's edge crosses the link: resolve it on the receiver, where it shows
                     sides = _split_receiver_first(r[fin[partial]], s[fin[partial]], t.kind)
@@ -104,6 +145,17 @@ class Refiner:
                     status[fin[partial][again]] = sides[again]
                     self.stats["split_partial"] += int(again.sum())
                     partial[np.flatnonzero(partial)[~again]] = False
+                # a shadow that falls where the source is dark or bright (the light under a desk
+                # seen past the desk): the source's mean would not be what passes; split the source
+                fr, fs = r[fin], s[fin]
+                shade = (v > 0) & (v < 1) & ~partial & (via < 0) & (
+                    b_oracle[fs, 1] * t.area[fr] * _effective(t, fr, f[fin]) > eps[fr, 1])
+                if shade.any():
+                    sides = _split_source_first(fr[shade], fs[shade], t.kind)
+                    again = sides != K.FINAL
+                    status[fin[shade][again]] = sides[again]
+                    self.stats["split_shaded"] += int(again.sum())
+                    partial[np.flatnonzero(shade)[again]] = True
                 keep = (v > 0) & ~partial
                 self.stats["occluded"] += int((v <= 0).sum())
                 self._store(r[fin[keep]], s[fin[keep]], f[fin[keep]], v[keep], via)
@@ -150,27 +202,33 @@ class Refiner:
         if cluster.any():
             self.links.store(via, 6).append(r[cluster], s[cluster], f[cluster], v[cluster])
 
-    def recheck(self, b_oracle, eps: float, *, factors: dict | None = None) -> int:
+    def recheck(self, b_oracle, eps, *, factors: dict | None = None) -> int:
         """Split the kept links the oracle now refines (b_oracle after a solve): those whose
-        power could exceed ``eps`` are classified again, and replaced by their children links
-        where the oracle splits them. Returns how many were split."""
+        power could exceed ``eps`` (one float or (n, 2) per receiver node) are classified again,
+        and replaced by their children links where the oracle splits them. Returns how many
+        were split."""
         t = self.tree
+        eps = self.thresholds(eps)
         split = 0
         for store in list(self.links):
             if len(store) == 0:
                 continue
             r = store.recv.astype(np.int64)
             s = store.src.astype(np.int64)
-            if store.width == 1:
-                f_eff = store.ff[:, 0].astype(np.float64)
-            else:
-                f_eff = (store.ff.astype(np.float64) * t.axes[r]).sum(axis=1) / t.area[r]
+            f_eff = _effective(t, r, store.ff)
             # the oracle's error is at most SAMPLES times the power the link carries unoccluded
-            maybe = np.flatnonzero(b_oracle[s, 0] * f_eff * t.area[r] * SAMPLES > eps)
+            carried = f_eff * t.area[r] * SAMPLES
+            maybe = np.flatnonzero((b_oracle[s, 0] * carried > eps[r, 0]) | (b_oracle[s, 1] * carried > eps[r, 1]))
             if len(maybe) == 0:
                 continue
             factor = None if factors is None else factors.get(store.via)
             status = self._classify(r[maybe], s[maybe], b_oracle, eps, factor)[2]
+            # partly visible links whose shadow may fall on the source's dark or bright part
+            vm = store.vis[maybe]
+            shade = ((status == K.FINAL) & (vm > 0) & (vm < VIS_SCALE)
+                     & (b_oracle[s[maybe], 1] * carried[maybe] / SAMPLES > eps[r[maybe], 1]))
+            if shade.any():
+                status[shade] = _split_source_first(r[maybe][shade], s[maybe][shade], t.kind)
             go = (status == K.SPLIT_R) | (status == K.SPLIT_S)
             idx = maybe[go]
             if len(idx) == 0:

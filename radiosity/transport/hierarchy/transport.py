@@ -14,7 +14,11 @@ again, until a round splits fewer than SETTLE_SHARE of the links (at most MAX_RO
 
 The threshold: ``eps = link_tolerance x sum_e A_e S_e``, the luminous power all elements send
 into the links (S = B, or B - E where the emitters' light is in the first shot), so the same
-tolerance asks the same relative accuracy of a room and of a floor.
+tolerance asks the same relative accuracy of a room and of a floor. After a solve a second,
+receiver-relative threshold joins it (`receiver_thresholds`): where a source's radiosity and the
+factor both vary across it, or a shadow crosses the link, sending the source's mean can be off
+by its radiosity range times the factor; that must stay below RECEIVER_SHARE of what the
+receiver gathers (floored at DIM_FLOOR of the mean irradiance), else the source is split.
 """
 
 from __future__ import annotations
@@ -35,6 +39,14 @@ from raytrace.optics.colour import LUMINOUS
 MAX_ROUNDS = 4
 #: the rounds stop when one splits fewer than this share of the links
 SETTLE_SHARE = 0.01
+#: after a solve, a link is also split where sending its source's mean could be off by more than
+#: this share of what its receiver gathers (`receiver_thresholds`): the absolute eps alone lets a
+#: dim receiver beside a bright, uneven source (an emitting panel next to the wall it lights, the
+#: Cornell box's light over the blocks' shadows) gather 1-2 % too little (docs/large-scenes.md)
+RECEIVER_SHARE = 2e-3
+#: ... with the receiver's irradiance taken as at least this share of the scene's mean, so that
+#: black and unlit surfaces do not refine forever
+DIM_FLOOR = 0.1
 
 
 @dataclass
@@ -73,6 +85,27 @@ def oracle_radiosity(tree, S_elem: np.ndarray) -> np.ndarray:
     pull_max(tree.parent, peak)
     pull_max(tree.parent, low)
     return np.stack([peak, peak + low], axis=1)
+
+
+def receiver_thresholds(tree, H_elem: np.ndarray, eps: float, area_v: np.ndarray) -> np.ndarray:
+    """(n, 2) lm, the two thresholds of a link to each receiver node (`kernels.classify`): the
+    oracle's ``eps``, and RECEIVER_SHARE x A_r x the least irradiance of r's leaves (luminous,
+    lux, from the last solve ``H_elem`` (ne, 3); at least DIM_FLOOR x the area-weighted mean
+    over the visible elements, ``area_v`` (ne,) m2, 0 where hidden) for the error of sending a
+    source's mean where the receiver sees its bright and dark parts unequally."""
+    out = np.full((tree.n_nodes, 2), float(eps))
+    y = np.asarray(H_elem, dtype=np.float64) @ LUMINOUS
+    mean = float((area_v * y).sum() / max(float(area_v.sum()), 1e-300))
+    if not mean > 0.0:
+        out[:, 1] = np.inf  # nothing lit: no receiver to be relative to
+        return out
+    y = np.maximum(y, DIM_FLOOR * mean)
+    low = np.full(tree.n_nodes, -np.inf)
+    leaf = tree.elem >= 0
+    low[leaf] = -y[tree.elem[leaf]]
+    pull_max(tree.parent, low)  # -(the least over each node's leaves)
+    out[:, 1] = RECEIVER_SHARE * tree.area * -low
+    return out
 
 
 def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_tolerance: float,
@@ -151,7 +184,8 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
         eps = link_tolerance * float((area_v * (S @ LUMINOUS)).sum())
         t0 = time.perf_counter()
         n_before = len(links)
-        split = refiner.recheck(oracle_radiosity(tree, S), eps,
+        thresholds = receiver_thresholds(tree, result.H, eps, area_v)
+        split = refiner.recheck(oracle_radiosity(tree, S), thresholds,
                                 factors=specular.factors() if specular is not None else None)
         timings["refine"] += time.perf_counter() - t0
         history[-1]["split_after"] = int(split)
