@@ -12,8 +12,14 @@ balance scales to closures of 1: the links' raw sums against 1 are the independe
 the open box (the escaped flux against Lambert's closed form at rho = 0 and the matrix path). Times are the solve's (meshing, rows or leaf rays,
 direct light, solve), in one process each, the form-factor cache off.
 
+With ``--reference`` each room is also solved by the matrix at one element per patch with
+elements a quarter of the preset's (``--reference-split``) and 4096 rays per element, a reference
+finer than both methods at both meshings: each table then shows every column against it, and a
+last table the worst surface of each method and meshing against it (whose error a gap is).
+
     python benchmarks/hierarchy_rooms.py                 # about 3 minutes
     python benchmarks/hierarchy_rooms.py --rooms office --link-tolerance 3e-5
+    python benchmarks/hierarchy_rooms.py --reference     # + about 2 minutes
 """
 
 from __future__ import annotations
@@ -46,15 +52,30 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rooms", default="office,cornell,corridor")
     p.add_argument("--link-tolerance", type=float, help="override the preset's link_tolerance")
+    p.add_argument("--reference", action="store_true",
+                   help="also a finer matrix (one element per patch, smaller elements, 4096 rays)")
+    p.add_argument("--reference-split", type=float, default=4.0,
+                   help="the reference's element area: the preset's divided by this (default 4)")
+    p.add_argument("--reference-rays", type=int, default=4096)
     args = p.parse_args(argv)
     from radiosity.pipeline import scene_settings, solve_scene
     from radiosity.scene.load import load_scene
 
     print(C.machine_line())
-    summary = []
+    summary, against = [], []
     for name in args.rooms.split(","):
         scene = load_scene(ROOMS[name])
         n = len(scene.surfaces)
+        ref = None
+        if args.reference:
+            st = scene_settings(scene, transport="matrix", backend="raycast")
+            a = st.max_element_area / args.reference_split
+            st = dataclasses.replace(st, max_patch_area=a, max_element_area=a, rays=args.reference_rays)
+            t0 = time.perf_counter()
+            sol = solve_scene(scene, st, workers=2, use_cache=False)
+            ref = surface_means(sol, n)
+            print(f"{name}: reference, the matrix at {sol.summary['counts']['elements']} elements "
+                  f"(one per patch), {args.reference_rays} rays per element: {time.perf_counter() - t0:.1f} s")
         for meshing in ("one element per patch", "preset"):
             sols, times = {}, {}
             for transport in ("matrix", "hierarchical"):
@@ -69,8 +90,18 @@ def main(argv=None):
             m, h = (surface_means(sols[k], n) for k in ("matrix", "hierarchical"))
             rel = h / m - 1
             rows = [[s.label, m[i], h[i], C.pct(rel[i])] for i, s in enumerate(scene.surfaces)]
+            head = ["surface", "matrix lx", "hierarchical lx", "difference"]
+            if ref is not None:
+                head += ["reference lx", "matrix vs ref.", "hier. vs ref."]
+                for i, row in enumerate(rows):
+                    row += [ref[i], C.pct(m[i] / ref[i] - 1), C.pct(h[i] / ref[i] - 1)]
+                for label, x in (("matrix", m), ("hierarchical", h)):
+                    d = np.abs(x / ref - 1)
+                    k = int(np.nanargmax(d))
+                    against.append([name, meshing, label, C.pct(d[k]), scene.surfaces[k].label,
+                                    C.pct(np.nanmedian(d))])
             tr = sols["hierarchical"].summary["transport"]
-            C.table(["surface", "matrix lx", "hierarchical lx", "difference"], rows,
+            C.table(head, rows,
                     title=f"{name}, {meshing} ({sols['matrix'].summary['counts']['elements']} elements): "
                           f"matrix {times['matrix']:.1f} s, hierarchical {times['hierarchical']:.1f} s, "
                           f"{tr['links_per_element']:.1f} links per element, link_tolerance {tr['link_tolerance']:g}")
@@ -81,6 +112,9 @@ def main(argv=None):
     C.table(["room", "meshing", "elements", "worst surface", "median surface", "links/el",
              "flux residual matrix", "flux residual hier.", "matrix s", "hierarchical s"], summary,
             title="hierarchical against matrix, per surface")
+    if against:
+        C.table(["room", "meshing", "method", "worst vs reference", "surface", "median vs reference"], against,
+                title="each method against the finer matrix reference, per surface")
     furnace(args)
     return 0
 
