@@ -229,6 +229,7 @@ class Refiner:
                      & (b_oracle[s[maybe], 1] * carried[maybe] / SAMPLES > eps[r[maybe], 1]))
             if shade.any():
                 status[shade] = _split_source_first(r[maybe][shade], s[maybe][shade], t.kind)
+                self.stats["split_shaded"] += int((status[shade] != K.FINAL).sum())
             go = (status == K.SPLIT_R) | (status == K.SPLIT_S)
             idx = maybe[go]
             if len(idx) == 0:
