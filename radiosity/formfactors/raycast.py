@@ -21,6 +21,8 @@ import numpy as np
 from numba import njit
 
 from radiosity.scene import tolerances
+from raytrace.optics.frame import frame_scalar
+from raytrace.sampling import disk_point
 
 #: rays traced per batch (bounds memory: about 100 bytes a ray)
 BATCH_RAYS = 1 << 20
@@ -28,41 +30,62 @@ BATCH_RAYS = 1 << 20
 SEED_BLOCK = 64
 
 
-def _element_samples(mesh, elems, n_rays, rng):
-    """Origins (k*n, 3) on the elements and world directions (k*n, 3), stratified."""
-    from raytrace.sampling import cosine_hemisphere, frame_from_normal
+def _element_samples(mesh, elems, n_rays, rng, offset=0.0):
+    """Origins (k*n, 3) on the elements, lifted ``offset`` metres along their normals, and world
+    directions (k*n, 3), stratified.
 
+    The random numbers are drawn here, in one fixed order per stream (the strata's fill-in cells,
+    the directions' jitter u then v, the positions' permutation of the strata, their jitter u
+    then v); `_element_rays` maps them to rays."""
     k = len(elems)
     side = int(math.isqrt(n_rays))
     n_strat = side * side
     # stratified (u, v) for directions, an independent stratified set for positions
     cells = np.arange(n_rays)
     cell = np.where(cells < n_strat, cells, rng.integers(0, n_strat, size=n_rays))
-    jx = (cell % side + rng.random((k, n_rays))) / side
-    jy = (cell // side + rng.random((k, n_rays))) / side
+    ju, jv = rng.random((k, n_rays)), rng.random((k, n_rays))
     perm = rng.permuted(np.tile(cell, (k, 1)), axis=1)
-    px = (perm % side + rng.random((k, n_rays))) / side
-    py = (perm // side + rng.random((k, n_rays))) / side
-
+    pu, pv = rng.random((k, n_rays)), rng.random((k, n_rays))
     corners = mesh.elem_corners[elems]
-    v = mesh.vertices
-    a, b, d = v[corners[:, 0]], v[corners[:, 1]], v[np.maximum(corners[:, 3], 0)]
-    c = v[corners[:, 2]]
-    quad = corners[:, 3] >= 0
-    # parallelogram: a + s (b - a) + t (d - a); triangle: sqrt parametrisation of (a, b, c)
-    s = np.where(quad[:, None], px, np.sqrt(px))
-    t = np.where(quad[:, None], py, py)
-    e1 = np.where(quad[:, None], b - a, b - a)
-    e2 = np.where(quad[:, None], d - a, c - b)
-    origins = np.where(quad[:, None, None],
-                       a[:, None] + s[..., None] * e1[:, None] + t[..., None] * e2[:, None],
-                       a[:, None] + s[..., None] * (e1[:, None] + t[..., None] * e2[:, None]))
-    normals = mesh.elem_normal[elems]
-    local = cosine_hemisphere(jx.ravel(), jy.ravel()).reshape(k, n_rays, 3)
-    tan, bit = frame_from_normal(normals)
-    dirs = (local[..., 0:1] * tan[:, None] + local[..., 1:2] * bit[:, None]
-            + local[..., 2:3] * normals[:, None])
+    origins, dirs = np.empty((k, n_rays, 3)), np.empty((k, n_rays, 3))
+    _element_rays(cell, ju, jv, perm, pu, pv, side, mesh.vertices, corners,
+                  np.ascontiguousarray(mesh.elem_normal[elems], dtype=np.float64), float(offset), origins, dirs)
     return origins.reshape(-1, 3), dirs.reshape(-1, 3)
+
+
+@njit(cache=True, nogil=True)
+def _element_rays(cell, ju, jv, perm, pu, pv, side, vertices, corners, normals, offset,
+                  origins, dirs):  # pragma: no cover - compiled
+    """The rays of k elements from their random numbers (`_element_samples`), in place.
+
+    cell (n,) int64: ray j's direction stratum; perm (k, n) int64: its position stratum; ju, jv,
+    pu, pv (k, n) float64 uniform jitters; side: strata per axis; vertices (v, 3) metres; corners
+    (k, 4) int (-1: a triangle); normals (k, 3) unit; offset: metres off the surface.
+    origins, dirs (k, n, 3) float64 out. A parallelogram's point is ``a + s (b - a) + t (d - a)``,
+    a triangle's ``a + s ((b - a) + t (c - b))`` with ``s = sqrt(u)``; a direction is the
+    cosine-weighted `cosine_hemisphere` one in the normal's `frame_scalar` frame."""
+    for e in range(corners.shape[0]):
+        a = vertices[corners[e, 0]]
+        b = vertices[corners[e, 1]]
+        quad = corners[e, 3] >= 0
+        e2 = vertices[corners[e, 3]] - a if quad else vertices[corners[e, 2]] - b
+        e1 = b - a
+        nx, ny, nz = normals[e, 0], normals[e, 1], normals[e, 2]
+        tx, ty, tz, bx, by, bz = frame_scalar(nx, ny, nz)
+        for j in range(cell.shape[0]):
+            px = (perm[e, j] % side + pu[e, j]) / side
+            t = (perm[e, j] // side + pv[e, j]) / side
+            for c in range(3):
+                if quad:
+                    p = a[c] + px * e1[c] + t * e2[c]
+                else:
+                    p = a[c] + math.sqrt(px) * (e1[c] + t * e2[c])
+                origins[e, j, c] = p + offset * normals[e, c]
+            x, y = disk_point((cell[j] % side + ju[e, j]) / side, (cell[j] // side + jv[e, j]) / side)
+            z = math.sqrt(max(0.0, 1.0 - x * x - y * y))
+            dirs[e, j, 0] = x * tx + y * bx + z * nx
+            dirs[e, j, 1] = x * ty + y * by + z * ny
+            dirs[e, j, 2] = x * tz + y * bz + z * nz
 
 
 @njit(cache=True)
@@ -116,8 +139,8 @@ class RaycastWorker:
         self.name = f"Embree (embreex), {n_threads} threads"
 
     def samples(self, elems):
-        """Origins and directions (len(elems) * n_rays, 3), one random stream per SEED_BLOCK
-        consecutive elements: a block is always drawn whole and the rows asked for picked from
+        """Origins (``offset`` off the surface) and directions (len(elems) * n_rays, 3), one random
+        stream per SEED_BLOCK consecutive elements: a block is always drawn whole and the rows asked for picked from
         it, so a subset of the elements (a zone's, ascending) gets the same rays as the whole
         mesh's run (whose chunks are whole blocks)."""
         blocks = elems // SEED_BLOCK
@@ -126,7 +149,8 @@ class RaycastWorker:
         for e in np.split(elems, cuts):
             b = int(e[0] // SEED_BLOCK)
             full = np.arange(b * SEED_BLOCK, min((b + 1) * SEED_BLOCK, self.mesh.n_elements))
-            o, d = _element_samples(self.mesh, full, self.n_rays, np.random.default_rng([self.seed, b]))
+            o, d = _element_samples(self.mesh, full, self.n_rays, np.random.default_rng([self.seed, b]),
+                                    self.offset)
             if len(e) != len(full) or np.any(e != full):
                 pick = ((e - full[0])[:, None] * self.n_rays + np.arange(self.n_rays)).ravel()
                 o, d = o[pick], d[pick]
@@ -144,7 +168,6 @@ class RaycastWorker:
             sel = elems[start:start + per_batch]
             k = len(sel)
             origins, dirs = self.samples(sel)
-            origins += self.offset * np.repeat(mesh.elem_normal[sel], n_rays, axis=0)
             t0 = time.perf_counter()
             if self.specular is not None:
                 from radiosity.formfactors.ray_trees import trace_tree
