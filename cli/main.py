@@ -191,7 +191,7 @@ def cmd_analyze(args) -> int:
     dim = _parse_dim(args.dim, args.scene)
     log = _log(args)
     report = radiosity.analyze(scene, args.out, **_solver(args), dim=dim, progress=log is not None,
-                               log=log, stills=not args.no_stills)
+                               log=log, stills=not args.no_stills, figure_process=True)
     if args.json:
         print(json.dumps(report.json, indent=2))
     if args.report is not None:

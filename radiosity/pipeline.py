@@ -187,15 +187,32 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,
                   workers=None, progress=False, log=None, reuse: bool = True, client=None,
-                  use_cache: bool = True, stills: bool = True) -> dict:
+                  use_cache: bool = True, stills: bool = True, figure_process: bool = False) -> dict:
     """What `radiosity analyze` does: solve (or reuse OUT's solution of the same scene and
     settings), evaluate the sensor grids, write the solution, grids and report. Returns the report.
     use_cache False (``--no-cache``): solve afresh, neither reading nor writing the caches.
-    stills False (``--no-stills``): no OUT/views/NAME.png for the report (radiosity.results.report.stills)."""
+    stills False (``--no-stills``): no OUT/views/NAME.png for the report (radiosity.results.report.stills).
+    figure_process True (the command line's): the grids' heat maps drawn by a helper process on
+    another core, started now (`radiosity.results.figure_process`; only where the main module is
+    import-safe, and where there are two cores)."""
+    from radiosity.results.figure_process import FigureProcess
+
+    figures = FigureProcess() if figure_process and FigureProcess.worthwhile() else None
+    try:
+        return _analyze(scene, out_dir, settings, dim=dim, workers=workers, progress=progress, log=log,
+                        reuse=reuse, client=client, use_cache=use_cache, stills=stills, figures=figures)
+    finally:
+        if figures is not None:
+            figures.close()
+
+
+def _analyze(scene, out_dir, settings, *, dim, workers, progress, log, reuse, client, use_cache, stills,
+             figures) -> dict:
+    """`analyze_scene`'s stages; figures: its FigureProcess or None."""
     from pathlib import Path
 
     from radiosity.mesh.envelope import scene_envelope
-    from radiosity.results.grids import write_report
+    from radiosity.results.grids import write_heatmaps, write_report
     from radiosity.results.standards import StandardsRun
 
     t0 = time.perf_counter()
@@ -215,6 +232,8 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()
     run = StandardsRun(scene, sol, settings=settings, dim=dim, n_rays=settings.rays, envelope=envelope)
     grids = run.grids()  # every kind of grid (radiosity.results.standards)
+    # the heat maps started in the helper process, drawn there while the stills render
+    heatmaps = write_heatmaps(out, grids, figures) if figures is not None else None
     sol.summary["timings"]["grids"] = time.perf_counter() - t1
     views = {}
     if scene.views:  # report.json views.NAME: UGR, E_v, DGP with a sky (radiosity.results.glare)
@@ -232,8 +251,10 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()  # the grids' files and report.json, then the solution's (summary.json last)
     report = write_report(out, scene, sol, grids, extra={
         **standards, "solution_reused": reused, "dimmed": dim or {}, "views": views,
-        "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}})
+        "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}}, heatmaps=heatmaps)
     sol.summary["timings"]["report_files"] = time.perf_counter() - t1
+    if figures is not None:
+        figures.close(wait=False)  # the helper exits while the solution is written
     if not reused:
         write_solution(sol, out, t_start=t0)
     return report

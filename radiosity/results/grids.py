@@ -13,7 +13,6 @@ DF_avg/min/max/median per grid and E_h_unobstructed.
 
 from __future__ import annotations
 
-import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -187,29 +186,15 @@ def write_grid_csv(path: Path, g: GridResult) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
 
 
-def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -> None:
-    """A heat map of the grid's illuminance with a colour bar in lux and the statistics (with
-    ``daylight_factor``: of its daylight factor, percent)."""
-    # the figure on an Agg canvas, without pyplot (its import, a third of a second, is most of
-    # matplotlib's cost here; the PNG is the same)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+def heatmap_job(path: Path, g: GridResult, *, daylight_factor: bool = False) -> dict:
+    """The keywords of `radiosity.results.heatmap.write_png` for the heat map of the grid's
+    illuminance with a colour bar in lux and the statistics (with ``daylight_factor``: of its
+    daylight factor, percent), written to ``path``."""
     nu, nv = g.shape
     img = np.full(nu * nv, np.nan)
     img[g.index] = g.daylight_factor if daylight_factor else g.illuminance
-    img = img.reshape(nu, nv).T
-    origin, u, v = g.axes
-    lu, lv = np.linalg.norm(u), np.linalg.norm(v)
+    _, u, v = g.axes
     st = g.stats()
-    fig = Figure(figsize=(6.4, 6.4 * max(0.35, min(1.6, lv / max(lu, 1e-9)))))
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    im = ax.imshow(img, origin="lower", extent=(0, lu, 0, lv), cmap="inferno", interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="Daylight factor (%)" if daylight_factor else "Illuminance (lx)", shrink=0.85)
-    ax.set_xlabel("u (m)")
-    ax.set_ylabel("v (m)")
-    ax.set_title(g.name)
     text = (f"E_avg {st['E_avg']:.0f} lx   E_min {st['E_min']:.0f} lx   "
             f"E_max {st['E_max']:.0f} lx   U0 {st['U0']:.2f}   U1 {st['U1']:.2f}   "
             f"{st['points']} points")
@@ -217,21 +202,46 @@ def write_heatmap(path: Path, g: GridResult, *, daylight_factor: bool = False) -
         ds = daylight_stats(g.daylight_factor)
         text = (f"DF_avg {ds['DF_avg']:.2f} %   DF_min {ds['DF_min']:.2f} %   DF_median "
                 f"{ds['DF_median']:.2f} %   DF_max {ds['DF_max']:.2f} %   {st['points']} points")
-    fig.text(0.5, 0.01, text, ha="center", fontsize=8)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    atomic_write(path, lambda tmp: Path(tmp).write_bytes(buf.getvalue()))
+    return {"path": path, "image": img.reshape(nu, nv).T, "extent": (float(np.linalg.norm(u)), float(np.linalg.norm(v))),
+            "title": g.name, "label": "Daylight factor (%)" if daylight_factor else "Illuminance (lx)", "text": text}
 
 
-def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | None = None) -> dict:
-    """Write OUT/grids/NAME.csv, OUT/grids/NAME.png and OUT/report.json; returns the report."""
+def write_heatmaps(out_dir, grids: list, figures=None):
+    """Write OUT/grids/NAME.png of every grid (and NAME_daylight_factor.png where it has daylight
+    factors). figures : a `radiosity.results.figure_process.FigureProcess` to draw them in (they
+    are started there and this returns at once), or None (drawn here, before this returns).
+    Returns ``wait()``, which returns once all are written and raises what a drawing raised."""
+    from radiosity.results.heatmap import write_png
+
+    out = Path(out_dir) / "grids"
+    jobs = []
+    for g in grids:
+        jobs.append(heatmap_job(out / f"{g.name}.png", g))
+        if g.daylight_factor is not None:
+            jobs.append(heatmap_job(out / f"{g.name}_daylight_factor.png", g, daylight_factor=True))
+    if figures is None:
+        for job in jobs:
+            write_png(**job)
+        return lambda: None
+    waits = [figures.write(write_png, **job) for job in jobs]
+
+    def wait():
+        for w in waits:
+            w()
+
+    return wait
+
+
+def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | None = None,
+                 heatmaps=None) -> dict:
+    """Write OUT/grids/NAME.csv, OUT/grids/NAME.png and OUT/report.json (last); returns the
+    report. heatmaps : the ``wait`` of a `write_heatmaps` already started (None: they are drawn
+    here)."""
     out = Path(out_dir)
     (out / "grids").mkdir(parents=True, exist_ok=True)
     report = {"scene": str(scene.path), "name": scene.name, "grids": {}, "surfaces": surface_stats(scene, sol)}
     for g in grids:
         write_grid_csv(out / "grids" / f"{g.name}.csv", g)
-        write_heatmap(out / "grids" / f"{g.name}.png", g)
         st = g.stats()
         st["direct_avg"] = float((g.direct @ LUMINOUS).mean()) if len(g.points) else 0.0
         st["indirect_avg"] = float((g.indirect @ LUMINOUS).mean()) if len(g.points) else 0.0
@@ -239,8 +249,8 @@ def write_report(out_dir, scene, sol: Solution, grids: list, *, extra: dict | No
         st["dropped_points"] = g.dropped
         if g.daylight_factor is not None:
             st.update(daylight_stats(g.daylight_factor))
-            write_heatmap(out / "grids" / f"{g.name}_daylight_factor.png", g, daylight_factor=True)
         report["grids"][g.name] = st
+    (heatmaps or write_heatmaps(out, grids))()
     if scene.sky is not None:
         from radiosity.daylight.sky_light import scene_daylight
 
