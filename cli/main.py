@@ -8,6 +8,7 @@ Exit codes: 0 success, 2 bad input (one line naming the file and what is wrong),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -185,13 +186,18 @@ def cmd_solve(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    import radiosity
+    # the helper that draws the heat maps starts first: it imports matplotlib on the other core
+    # while this process imports the API and solves (a light module: nothing of the stages)
+    from radiosity.results.figure_process import FigureProcess
 
-    scene = radiosity.load_scene(args.scene)
-    dim = _parse_dim(args.dim, args.scene)
-    log = _log(args)
-    report = radiosity.analyze(scene, args.out, **_solver(args), dim=dim, progress=log is not None,
-                               log=log, stills=not args.no_stills, figure_process=True)
+    with FigureProcess() if FigureProcess.worthwhile() else contextlib.nullcontext() as figures:
+        import radiosity
+
+        scene = radiosity.load_scene(args.scene)
+        dim = _parse_dim(args.dim, args.scene)
+        log = _log(args)
+        report = radiosity.analyze(scene, args.out, **_solver(args), dim=dim, progress=log is not None,
+                                   log=log, stills=not args.no_stills, figures=figures)
     if args.json:
         print(json.dumps(report.json, indent=2))
     if args.report is not None:

@@ -126,7 +126,7 @@ def solve(scene, out=None, *, preset=None, backend=None, transport=None, method=
 def analyze(scene, out=None, *, preset=None, backend=None, transport=None, method=None, hemicube=None,
             rays=None, subdivision_threshold=None, workers=None, scheduler=None, dim=None,
             progress: bool = False, cache: bool = True, stills: bool = True, report=None, log=None,
-            figure_process: bool = False, **settings) -> Report:
+            figures=None, **settings) -> Report:
     """Solve (or reuse ``out``'s solution of the same scene and settings) and evaluate the sensor
     grids, the views' glare and the standards' checks: what ``radiosity analyze SCENE -o OUT``
     runs.
@@ -138,9 +138,10 @@ def analyze(scene, out=None, *, preset=None, backend=None, transport=None, metho
         solution set, ``views/NAME.png``); None: a temporary folder, removed once read back
     stills : render each view's still for the report (``--no-stills`` is stills=False)
     report : also write the lighting report to this .html or .pdf file
-    figure_process : draw the grids' heat maps in a helper process on another core (what the
-        command line does; `radiosity.results.figure_process`). A script that turns it on must
-        keep its work under ``if __name__ == "__main__":`` (the helper imports the main module)
+    figures : a started `radiosity.results.figure_process.FigureProcess` to draw the grids' heat
+        maps in, on another core (what the command line does; the caller closes it). A script
+        that starts one must keep its work under ``if __name__ == "__main__":`` (the helper
+        imports the main module)
     the others : as `solve`
 
     Returns
@@ -160,18 +161,18 @@ def analyze(scene, out=None, *, preset=None, backend=None, transport=None, metho
 
         with tempfile.TemporaryDirectory(prefix="radiosity-analyze-") as tmp:
             return _analyze(scene, Path(tmp), chosen, dim, workers, scheduler, progress, cache, stills,
-                            report, log, keep=False, figure_process=figure_process)
+                            report, log, keep=False, figures=figures)
     return _analyze(scene, Path(out), chosen, dim, workers, scheduler, progress, cache, stills, report,
-                    log, keep=True, figure_process=figure_process)
+                    log, keep=True, figures=figures)
 
 
 def _analyze(scene, out, chosen, dim, workers, scheduler, progress, cache, stills, report_file, log, keep,
-             figure_process=False):
+             figures=None):
     from radiosity.pipeline import analyze_scene
 
     with _client(scheduler) as client:
         written = analyze_scene(scene, out, chosen, dim=dim or {}, workers=workers, progress=progress, log=log,
-                                client=client, use_cache=cache, stills=stills, figure_process=figure_process)
+                                client=client, use_cache=cache, stills=stills, figures=figures)
     if log:
         for name, st in written["grids"].items():
             log(f"{name}: E_avg {st['E_avg']:.1f} lx, E_min {st['E_min']:.1f}, E_max {st['E_max']:.1f}, "

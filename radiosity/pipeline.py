@@ -187,28 +187,14 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,
                   workers=None, progress=False, log=None, reuse: bool = True, client=None,
-                  use_cache: bool = True, stills: bool = True, figure_process: bool = False) -> dict:
+                  use_cache: bool = True, stills: bool = True, figures=None) -> dict:
     """What `radiosity analyze` does: solve (or reuse OUT's solution of the same scene and
     settings), evaluate the sensor grids, write the solution, grids and report. Returns the report.
     use_cache False (``--no-cache``): solve afresh, neither reading nor writing the caches.
     stills False (``--no-stills``): no OUT/views/NAME.png for the report (radiosity.results.report.stills).
-    figure_process True (the command line's): the grids' heat maps drawn by a helper process on
-    another core, started now (`radiosity.results.figure_process`; only where the main module is
-    import-safe, and where there are two cores)."""
-    from radiosity.results.figure_process import FigureProcess
-
-    figures = FigureProcess() if figure_process and FigureProcess.worthwhile() else None
-    try:
-        return _analyze(scene, out_dir, settings, dim=dim, workers=workers, progress=progress, log=log,
-                        reuse=reuse, client=client, use_cache=use_cache, stills=stills, figures=figures)
-    finally:
-        if figures is not None:
-            figures.close()
-
-
-def _analyze(scene, out_dir, settings, *, dim, workers, progress, log, reuse, client, use_cache, stills,
-             figures) -> dict:
-    """`analyze_scene`'s stages; figures: its FigureProcess or None."""
+    figures : a started `radiosity.results.figure_process.FigureProcess` (the command line's) that
+    draws the grids' heat maps on another core while the stills render; its caller closes it
+    (analyze `finish`es it once the heat maps are written). None: drawn here."""
     from pathlib import Path
 
     from radiosity.mesh.envelope import scene_envelope
@@ -254,7 +240,7 @@ def _analyze(scene, out_dir, settings, *, dim, workers, progress, log, reuse, cl
         "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}}, heatmaps=heatmaps)
     sol.summary["timings"]["report_files"] = time.perf_counter() - t1
     if figures is not None:
-        figures.close(wait=False)  # the helper exits while the solution is written
+        figures.finish()  # the helper exits while the solution is written
     if not reused:
         write_solution(sol, out, t_start=t0)
     return report
