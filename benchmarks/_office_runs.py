@@ -88,23 +88,32 @@ def analyze_in_child(scene, preset, *, overrides=None, timeout=None, grid="workp
 def cli_cold(scene, *, tree=ROOT, extra=(), env=None, timeout=None) -> dict:
     """``radiosity analyze SCENE -o OUT --no-cache`` as a user runs it: a fresh Python process
     (``python -m cli.main``, with ``tree`` first on PYTHONPATH: this worktree, or a baseline
-    commit's), a fresh OUT and a fresh form-factor cache. Returns its wall time (s, the whole
-    process: start, imports, exit), summary.json's ``timings`` (the stages and their ``total``),
+    commit's), a fresh OUT and a fresh form-factor cache. The tree's bytecode is kept (an
+    inherited PYTHONDONTWRITEBYTECODE is dropped: an installed package has its .pyc files, and
+    compiling ours from source every run cost about 0.2 s). Returns its wall time (s, the whole
+    process: start, imports, exit), ``cpu`` (s, user + system of it and its children: a helper
+    process's work counts), summary.json's ``timings`` (the stages and their ``total``),
     report.json's ``analyze_total`` and the workplane's points and illuminance."""
+    import resource
+
     tree = Path(tree)
     with tempfile.TemporaryDirectory(prefix="radiosity-cold-") as tmp:
         out = Path(tmp) / "out"
         e = {**os.environ, **(env or {}), "PYTHONPATH": str(tree), "RADIOSITY_CACHE": str(Path(tmp) / "cache")}
+        e.pop("PYTHONDONTWRITEBYTECODE", None)
         cmd = [sys.executable, "-m", "cli.main", "analyze", str(scene), "-o", str(out), "--no-cache", *extra]
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         res = subprocess.run(cmd, cwd=tree, env=e, capture_output=True, text=True, timeout=timeout)
         wall = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if res.returncode != 0:
             raise RuntimeError(f"cold analyze in {tree} failed:\n{res.stderr[-3000:]}")
         summary = json.loads((out / "summary.json").read_text())
         report = json.loads((out / "report.json").read_text())
         pts, E, _, _ = read_grid_csv(out / "grids" / "workplane.csv")
-    return {"wall": wall, "timings": summary["timings"], "analyze_total": report["timings"]["analyze_total"],
+    return {"wall": wall, "cpu": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
+            "timings": summary["timings"], "analyze_total": report["timings"]["analyze_total"],
             "points": pts, "E": E}
 
 

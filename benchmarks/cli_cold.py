@@ -8,7 +8,10 @@ kernel cache is warm (one untimed run per tree first), as it is for a user's sec
 run alternately with this tree in the same run, so the ratios hold on a shared machine.
 Columns: wall (median of ``--runs``), summary.json ``total`` (the stages to the last file of the
 solution set), report.json ``analyze_total`` (with the grids' CSV and PNG and report.json), the
-ratio of wall to each, and the time outside the stages (imports, scene loading, exit).
+ratio of wall to each, and the time outside the stages (imports, scene loading, exit); cpu: user
++ system seconds of the process and its children (the heat maps' helper process included: wall
+below cpu is work done on the second core). A second table: each stage's median seconds
+(summary.json ``timings``), per tree.
 
     python benchmarks/cli_cold.py --base /tmp/cli-base --runs 5
 """
@@ -51,18 +54,25 @@ def main(argv=None):
         ratio_a = med([r["wall"] / r["analyze_total"] for r in rs])
         ff = med([r["timings"]["form_factors"] for r in rs])
         ex = med([r["timings"].get("export", 0.0) for r in rs])
-        rows.append([name, f"{wall:.2f}", f"{total:.2f}", f"{ratio:.2f}x", f"{atot:.2f}", f"{ratio_a:.2f}x",
-                     f"{wall - atot:.2f}", f"{ff:.2f}", f"{ex:.2f}"])
-    R.table(["tree", "wall (s)", "summary total (s)", "wall / summary total", "analyze_total (s)",
+        cpu = med([r["cpu"] for r in rs])
+        rows.append([name, f"{wall:.2f}", f"{cpu:.2f}", f"{total:.2f}", f"{ratio:.2f}x", f"{atot:.2f}",
+                     f"{ratio_a:.2f}x", f"{wall - atot:.2f}", f"{ff:.2f}", f"{ex:.2f}"])
+    R.table(["tree", "wall (s)", "cpu (s)", "summary total (s)", "wall / summary total", "analyze_total (s)",
              "wall / analyze_total", "outside analyze (s)", "form_factors (s)", "export (s)"], rows,
             title=f"Office `analyze --no-cache{' --no-stills' if extra else ''}`, cold process, median of "
                   f"{args.runs} (this machine is shared: compare within the run)")
+    stages = [k for k in runs[trees[0][0]][0]["timings"] if k != "total"]
+    R.table(["stage (s)"] + [name for name, _ in trees],
+            [[k] + [f"{med([r['timings'].get(k, 0.0) for r in runs[name]]):.2f}" for name, _ in trees]
+             for k in stages + ["total"]] + [["wall"] + [f"{med([r['wall'] for r in runs[name]]):.2f}"
+                                                         for name, _ in trees]],
+            title="Each stage, median seconds (summary.json timings)")
     if args.base:
         w = med([a["wall"] / b["wall"] for a, b in zip(runs["this tree"], runs["baseline"])])
         e = med([a["timings"]["export"] / b["timings"]["export"] for a, b in zip(runs["this tree"], runs["baseline"])])
         print(f"this tree / baseline, paired runs (median): wall {w:.2f}x, export {e:.2f}x")
     new = rows[0]
-    print(f"target: wall within 1.25x of the stage total ({new[3]}) and within 2 s ({new[1]} s)")
+    print(f"target: wall within 1.25x of the stage total ({new[4]}) and within 2 s ({new[1]} s)")
 
 
 if __name__ == "__main__":

@@ -44,9 +44,23 @@ class FigureProcess:
 
     @staticmethod
     def worthwhile() -> bool:
-        """Whether this process may run on two cores or more (on one, the helper only competes)."""
-        cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
-        return len(cores) >= 2
+        """Whether a helper would find a core idle: this process may run on two cores or more,
+        and no more tasks are running right now (Linux's /proc/loadavg, this process among them)
+        than leave one free. Where the cores are busy the helper only competes: on the shared
+        2-core machine, with two other jobs running, it made the office's cold analyze slower
+        (benchmarks/cli_cold.py). ``RADIOSITY_FIGURE_PROCESS`` = ``on`` or ``off`` overrides."""
+        forced = os.environ.get("RADIOSITY_FIGURE_PROCESS", "").strip().lower()
+        if forced in ("on", "off"):
+            return forced == "on"
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        if cores < 2:
+            return False
+        try:
+            with open("/proc/loadavg") as f:
+                running = int(f.read().split()[3].split("/")[0])
+        except (OSError, ValueError, IndexError):  # not Linux: the cores' count alone
+            return True
+        return running <= cores - 1
 
     def write(self, fn, /, **kwargs):
         """Start ``fn(**kwargs)`` (a module-level function; it and its arguments are pickled) in
