@@ -30,9 +30,9 @@ BATCH_RAYS = 1 << 20
 SEED_BLOCK = 64
 
 
-def _element_samples(mesh, elems, n_rays, rng, offset=0.0):
+def _element_samples(mesh, elems, n_rays, rng, offset=0.0, out=None):
     """Origins (k*n, 3) on the elements, lifted ``offset`` metres along their normals, and world
-    directions (k*n, 3), stratified.
+    directions (k*n, 3), stratified; written into ``out`` (two such float64 arrays) where given.
 
     The random numbers are drawn here, in one fixed order per stream (the strata's fill-in cells,
     the directions' jitter u then v, the positions' permutation of the strata, their jitter u
@@ -47,10 +47,11 @@ def _element_samples(mesh, elems, n_rays, rng, offset=0.0):
     perm = rng.permuted(np.tile(cell, (k, 1)), axis=1)
     pu, pv = rng.random((k, n_rays)), rng.random((k, n_rays))
     corners = mesh.elem_corners[elems]
-    origins, dirs = np.empty((k, n_rays, 3)), np.empty((k, n_rays, 3))
+    origins, dirs = out if out is not None else (np.empty((k * n_rays, 3)), np.empty((k * n_rays, 3)))
     _element_rays(cell, ju, jv, perm, pu, pv, side, mesh.vertices, corners,
-                  np.ascontiguousarray(mesh.elem_normal[elems], dtype=np.float64), float(offset), origins, dirs)
-    return origins.reshape(-1, 3), dirs.reshape(-1, 3)
+                  np.ascontiguousarray(mesh.elem_normal[elems], dtype=np.float64), float(offset),
+                  origins.reshape(k, n_rays, 3), dirs.reshape(k, n_rays, 3))
+    return origins, dirs
 
 
 @njit(cache=True, nogil=True)
@@ -143,19 +144,24 @@ class RaycastWorker:
         stream per SEED_BLOCK consecutive elements: a block is always drawn whole and the rows asked for picked from
         it, so a subset of the elements (a zone's, ascending) gets the same rays as the whole
         mesh's run (whose chunks are whole blocks)."""
+        n = self.n_rays
         blocks = elems // SEED_BLOCK
         cuts = np.flatnonzero(np.diff(blocks)) + 1
-        parts = []
+        origins, dirs = np.empty((len(elems) * n, 3)), np.empty((len(elems) * n, 3))
+        at = 0
         for e in np.split(elems, cuts):
             b = int(e[0] // SEED_BLOCK)
             full = np.arange(b * SEED_BLOCK, min((b + 1) * SEED_BLOCK, self.mesh.n_elements))
-            o, d = _element_samples(self.mesh, full, self.n_rays, np.random.default_rng([self.seed, b]),
-                                    self.offset)
-            if len(e) != len(full) or np.any(e != full):
-                pick = ((e - full[0])[:, None] * self.n_rays + np.arange(self.n_rays)).ravel()
-                o, d = o[pick], d[pick]
-            parts.append((o, d))
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+            rng = np.random.default_rng([self.seed, b])
+            rows = slice(at * n, (at + len(e)) * n)
+            if len(e) == len(full) and np.all(e == full):  # the whole block: drawn in place
+                _element_samples(self.mesh, full, n, rng, self.offset, out=(origins[rows], dirs[rows]))
+            else:
+                o, d = _element_samples(self.mesh, full, n, rng, self.offset)
+                pick = ((e - full[0])[:, None] * n + np.arange(n)).ravel()
+                origins[rows], dirs[rows] = o[pick], d[pick]
+            at += len(e)
+        return origins, dirs
 
     def rows(self, elems):
         mesh, n_rays, npatch = self.mesh, self.n_rays, self.mesh.n_patches
