@@ -132,9 +132,13 @@ class FigureProcess:
 
 def _serve(conn) -> None:
     """The helper's loop: warm, then run each (job, fn, kwargs) received and answer (job, ok,
-    result or exception) until None or the pipe's end."""
+    result or exception) until None or the pipe's end. Ctrl-C is this process's caller's to
+    handle (it closes the helper): ignored here, so no second traceback is printed."""
+    import signal
+
     from radiosity.results import heatmap
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         heatmap.warm()
     except Exception:  # a figure that fails to draw says why when it is asked for
