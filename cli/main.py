@@ -186,13 +186,12 @@ def cmd_solve(args) -> int:
 
 
 def cmd_analyze(args) -> int:
+    import radiosity
+
     # the helper that draws the heat maps starts first: it imports matplotlib on the other core
-    # while this process imports the API and solves (a light module: nothing of the stages)
-    from radiosity.results.figure_process import FigureProcess
-
-    with FigureProcess() if FigureProcess.worthwhile() else contextlib.nullcontext() as figures:
-        import radiosity
-
+    # while this process imports the API and solves (radiosity.FigureProcess: a light module)
+    helper = radiosity.FigureProcess
+    with helper() if helper.worthwhile() else contextlib.nullcontext() as figures:
         scene = radiosity.load_scene(args.scene)
         dim = _parse_dim(args.dim, args.scene)
         log = _log(args)

@@ -17,12 +17,17 @@ them when they run.
 import raytrace  # noqa: F401  (first: a writable numba cache for every kernel, raytrace/jit_cache.py)
 from radiosity.scene.version import __version__
 
-#: the Python API, all from `radiosity.api`
-__all__ = ["InputError", "Report", "SceneWarning", "Solution", "analyze", "analyze_batch", "annual",
-           "export", "load_scene", "render", "report", "solve", "view"]
+#: the Python API, from `radiosity.api`, but `FigureProcess` (`radiosity.results.figure_process`,
+#: a light module: the command line starts one before the API's imports)
+__all__ = ["FigureProcess", "InputError", "Report", "SceneWarning", "Solution", "analyze", "analyze_batch",
+           "annual", "export", "load_scene", "render", "report", "solve", "view"]
 
 
 def __getattr__(name):
+    if name == "FigureProcess":
+        from radiosity.results.figure_process import FigureProcess
+
+        return FigureProcess
     if name in __all__:
         from radiosity import api
 

@@ -138,7 +138,7 @@ def analyze(scene, out=None, *, preset=None, backend=None, transport=None, metho
         solution set, ``views/NAME.png``); None: a temporary folder, removed once read back
     stills : render each view's still for the report (``--no-stills`` is stills=False)
     report : also write the lighting report to this .html or .pdf file
-    figures : a started `radiosity.results.figure_process.FigureProcess` to draw the grids' heat
+    figures : a started `radiosity.FigureProcess` to draw the grids' heat
         maps in, on another core (what the command line does; the caller closes it). A script
         that starts one must keep its work under ``if __name__ == "__main__":`` (the helper
         imports the main module)
