@@ -2,7 +2,8 @@
 
 Every function maps given uniform numbers (or a given `numpy.random.Generator`) to samples, so
 the caller controls the random stream and the stratification. The per-sample kernels with
-branches (`cosine_hemisphere`) are compiled with numba; `frame_from_normal` is the tangent frame
+branches (`cosine_hemisphere`, and `cosine_direction`, its law for one sample, for compiled
+callers) are compiled with numba; `frame_from_normal` is the tangent frame
 of `raytrace.optics.frame`, re-exported here; the linear maps
 (`sample_triangle`, `sample_parallelogram`) are single numpy expressions and broadcast.
 `mis_weight` is the one heuristic that combines two strategies sampling the same light
@@ -54,14 +55,19 @@ def _disk_many(u, out):  # pragma: no cover - compiled
         out[i, 0], out[i, 1] = disk_point(u[i, 0], u[i, 1])
 
 
+@numba.njit(cache=True, nogil=True)
+def cosine_direction(u1, u2):  # pragma: no cover - compiled
+    """One cosine-weighted direction (x, y, z) on the upper hemisphere from one point of
+    [0, 1)^2 (`cosine_hemisphere`'s law, for compiled callers)."""
+    x, y = disk_point(u1, u2)
+    # Malley: lift the disk point onto the hemisphere
+    return x, y, np.sqrt(max(0.0, 1.0 - x * x - y * y))
+
+
 @numba.njit(cache=True, fastmath=False)
 def _cosine_hemisphere_kernel(u1, u2, out):  # pragma: no cover - compiled
     for i in range(u1.shape[0]):
-        x, y = disk_point(u1[i], u2[i])
-        # Malley: lift the disk point onto the hemisphere
-        out[i, 0] = x
-        out[i, 1] = y
-        out[i, 2] = np.sqrt(max(0.0, 1.0 - x * x - y * y))
+        out[i, 0], out[i, 1], out[i, 2] = cosine_direction(u1[i], u2[i])
 
 
 def cosine_hemisphere(u1, u2) -> np.ndarray:

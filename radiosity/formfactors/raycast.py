@@ -22,7 +22,7 @@ from numba import njit
 
 from radiosity.scene import tolerances
 from raytrace.optics.frame import frame_scalar
-from raytrace.sampling import disk_point
+from raytrace.sampling import cosine_direction
 
 #: rays traced per batch (bounds memory: about 100 bytes a ray)
 BATCH_RAYS = 1 << 20
@@ -64,7 +64,7 @@ def _element_rays(cell, ju, jv, perm, pu, pv, side, vertices, corners, normals, 
     (k, 4) int (-1: a triangle); normals (k, 3) unit; offset: metres off the surface.
     origins, dirs (k, n, 3) float64 out. A parallelogram's point is ``a + s (b - a) + t (d - a)``,
     a triangle's ``a + s ((b - a) + t (c - b))`` with ``s = sqrt(u)``; a direction is the
-    cosine-weighted `cosine_hemisphere` one in the normal's `frame_scalar` frame."""
+    cosine-weighted `cosine_direction` in the normal's `frame_scalar` frame."""
     for e in range(corners.shape[0]):
         a = vertices[corners[e, 0]]
         b = vertices[corners[e, 1]]
@@ -82,8 +82,9 @@ def _element_rays(cell, ju, jv, perm, pu, pv, side, vertices, corners, normals, 
                 else:
                     p = a[c] + math.sqrt(px) * (e1[c] + t * e2[c])
                 origins[e, j, c] = p + offset * normals[e, c]
-            x, y = disk_point((cell[j] % side + ju[e, j]) / side, (cell[j] // side + jv[e, j]) / side)
-            z = math.sqrt(max(0.0, 1.0 - x * x - y * y))
+            u = (cell[j] % side + ju[e, j]) / side
+            v = (cell[j] // side + jv[e, j]) / side
+            x, y, z = cosine_direction(u, v)
             dirs[e, j, 0] = x * tx + y * bx + z * nx
             dirs[e, j, 1] = x * ty + y * by + z * ny
             dirs[e, j, 2] = x * tz + y * bz + z * nz
@@ -141,9 +142,9 @@ class RaycastWorker:
 
     def samples(self, elems):
         """Origins (``offset`` off the surface) and directions (len(elems) * n_rays, 3), one random
-        stream per SEED_BLOCK consecutive elements: a block is always drawn whole and the rows asked for picked from
-        it, so a subset of the elements (a zone's, ascending) gets the same rays as the whole
-        mesh's run (whose chunks are whole blocks)."""
+        stream per SEED_BLOCK consecutive elements: a block is always drawn whole and the rows
+        asked for picked from it, so a subset of the elements (a zone's, ascending) gets the same
+        rays as the whole mesh's run (whose chunks are whole blocks)."""
         n = self.n_rays
         blocks = elems // SEED_BLOCK
         cuts = np.flatnonzero(np.diff(blocks)) + 1
