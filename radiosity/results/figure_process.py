@@ -44,11 +44,13 @@ class FigureProcess:
 
     @staticmethod
     def worthwhile() -> bool:
-        """Whether a helper would find a core idle: this process may run on two cores or more,
+        """Whether a helper would find room on a core: this process may run on two cores or more,
         and no more tasks are running right now (Linux's /proc/loadavg, this process among them)
-        than leave one free. Where the cores are busy the helper only competes: on the shared
-        2-core machine, with two other jobs running, it made the office's cold analyze slower
-        (benchmarks/cli_cold.py). ``RADIOSITY_FIGURE_PROCESS`` = ``on`` or ``off`` overrides."""
+        than there are cores. Where the cores are all busy the helper only competes: on the
+        shared 2-core machine (benchmarks/cli_cold.py, the office's cold analyze against main's),
+        at load average 4-5 it gave 0.90x of main's wall where staying off gave 0.78x; at 2.7 it
+        gave 0.79x where staying off gave 0.87x. ``RADIOSITY_FIGURE_PROCESS`` = ``on`` or ``off``
+        overrides."""
         forced = os.environ.get("RADIOSITY_FIGURE_PROCESS", "").strip().lower()
         if forced in ("on", "off"):
             return forced == "on"
@@ -60,7 +62,7 @@ class FigureProcess:
                 running = int(f.read().split()[3].split("/")[0])
         except (OSError, ValueError, IndexError):  # not Linux: the cores' count alone
             return True
-        return running <= cores - 1
+        return running <= cores
 
     def write(self, fn, /, **kwargs):
         """Start ``fn(**kwargs)`` (a module-level function; it and its arguments are pickled) in
