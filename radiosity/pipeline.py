@@ -191,15 +191,18 @@ def write_solution(sol: Solution, out_dir, *, t_start: float | None = None) -> N
 
 def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict | None = None,
                   workers=None, progress=False, log=None, reuse: bool = True, client=None,
-                  use_cache: bool = True, stills: bool = True) -> dict:
+                  use_cache: bool = True, stills: bool = True, figures=None) -> dict:
     """What `radiosity analyze` does: solve (or reuse OUT's solution of the same scene and
     settings), evaluate the sensor grids, write the solution, grids and report. Returns the report.
     use_cache False (``--no-cache``): solve afresh, neither reading nor writing the caches.
-    stills False (``--no-stills``): no OUT/views/NAME.png for the report (radiosity.results.report.stills)."""
+    stills False (``--no-stills``): no OUT/views/NAME.png for the report (radiosity.results.report.stills).
+    figures : a started `radiosity.results.figure_process.FigureProcess` (the command line's) that
+    draws the grids' heat maps on another core while the stills render; its caller closes it
+    (analyze `finish`es it once the heat maps are written). None: drawn here."""
     from pathlib import Path
 
     from radiosity.mesh.envelope import scene_envelope
-    from radiosity.results.grids import write_report
+    from radiosity.results.grids import write_heatmaps, write_report
     from radiosity.results.standards import StandardsRun
 
     t0 = time.perf_counter()
@@ -219,6 +222,8 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()
     run = StandardsRun(scene, sol, settings=settings, dim=dim, n_rays=settings.rays, envelope=envelope)
     grids = run.grids()  # every kind of grid (radiosity.results.standards)
+    # the heat maps started in the helper process, drawn there while the stills render
+    heatmaps = write_heatmaps(out, grids, figures) if figures is not None else None
     sol.summary["timings"]["grids"] = time.perf_counter() - t1
     views = {}
     if scene.views:  # report.json views.NAME: UGR, E_v, DGP with a sky (radiosity.results.glare)
@@ -236,8 +241,10 @@ def analyze_scene(scene, out_dir, settings: Settings | None = None, *, dim: dict
     t1 = time.perf_counter()  # the grids' files and report.json, then the solution's (summary.json last)
     report = write_report(out, scene, sol, grids, extra={
         **standards, "solution_reused": reused, "dimmed": dim or {}, "views": views,
-        "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}})
+        "timings": {**sol.summary["timings"], "analyze_total": time.perf_counter() - t0}}, heatmaps=heatmaps)
     sol.summary["timings"]["report_files"] = time.perf_counter() - t1
+    if figures is not None:
+        figures.finish()  # the helper exits while the solution is written
     if not reused:
         write_solution(sol, out, t_start=t0)
     return report
