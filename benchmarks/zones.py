@@ -32,14 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from radiosity.transport.zone_parts import rss
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENE = ROOT / "sample_rooms" / "building" / "scene.toml"
-
-
-def _rss() -> int:
-    import psutil
-
-    return int(psutil.Process().memory_info().rss)
 
 
 def _errors(sol, ref, labels) -> tuple[float, float, float]:
@@ -91,10 +87,10 @@ def main():
                                             ("whole hierarchy", "none", "hierarchical", 1),
                                             ("zoned hierarchy", None, "hierarchical", 0)):
         settings = scene_settings(scene, transport=transport, **({"zones": zones} if zones else {}), **over)
-        rss0 = _rss()
+        rss0 = rss()
         t0 = time.perf_counter()
         sol = solve_scene(scene, settings, workers=workers or args.workers, use_cache=zones is not None)
-        runs[name] = (sol, time.perf_counter() - t0, _rss() - rss0, settings)
+        runs[name] = (sol, time.perf_counter() - t0, rss() - rss0, settings)
     whole, _, _, whole_settings = runs["whole matrix"]
     mesh = build_mesh(scene, whole_settings.max_patch_area, whole_settings.max_element_area)
     ff, _ = form_factors(mesh, whole_settings, backend=whole.summary["form_factors"]["backend"])  # cached: bytes

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radiosity.scene import tolerances
-from radiosity.transport.zones import _patch_means, _rss, _worker_name, sub_mesh
+from radiosity.transport.zone_parts import patch_means, rss, sub_mesh, worker_name
 from raytrace.optics.colour import LUMINOUS
 
 #: the links are refined afresh when the zone's sent light exceeds this many times what they
@@ -113,7 +113,7 @@ def build_zone_hierarchy(mesh, patch_zone: np.ndarray, zone: int, settings) -> Z
 
     from radiosity.transport.hierarchy.closure import FIRST_RAYS, hidden_and_closure
 
-    t0, rss0 = time.perf_counter(), _rss()
+    t0, rss0 = time.perf_counter(), rss()
     elems = np.flatnonzero(patch_zone[mesh.elem_patch] == zone)
     patches = np.flatnonzero(patch_zone == zone)
     state = ZoneHierarchy(zone=zone, elems=elems, patches=patches, mesh=sub_mesh(mesh, elems, patches),
@@ -130,8 +130,8 @@ def build_zone_hierarchy(mesh, patch_zone: np.ndarray, zone: int, settings) -> Z
     record = {"backend": "raycast", "renderer": f"Embree (embreex), {state.engine.threads} threads",
               "cached": False, "method": "hierarchical links", "closure_rays_first": FIRST_RAYS,
               "rays": int(rays), "seconds": seconds}
-    state.stats = {"form_factor_seconds": seconds, "bytes": _csr_bytes(outside), "worker": _worker_name(),
-                   "rss_bytes": _rss(), "rss_growth_bytes": _rss() - rss0, "record": record}
+    state.stats = {"form_factor_seconds": seconds, "bytes": _csr_bytes(outside), "worker": worker_name(),
+                   "rss_bytes": rss(), "rss_growth_bytes": rss() - rss0, "record": record}
     return state
 
 
@@ -199,7 +199,7 @@ def solve_zone_hierarchy(state: ZoneHierarchy, values: np.ndarray, direct: np.nd
             H[:, sl], B[:, sl] = res.H[:, :n], res.B[:, :n]
             results.append(res)
     leaving = B - materials.emittance[sub.elem_material] if emit_direct is not None else B
-    out = _patch_means(sub, leaving, visible)
+    out = patch_means(sub, leaving, visible)
     flux = float((area_v[:, None] * incoming).sum(axis=0)[:3] @ LUMINOUS) if C >= 3 else \
         float((area_v[:, None] * incoming).sum())
     record = {"method": results[0].method if results else "hierarchical",
@@ -210,9 +210,9 @@ def solve_zone_hierarchy(state: ZoneHierarchy, values: np.ndarray, direct: np.nd
     links = int(results[0].record["links"]) if results else 0
     kept_bytes = sum(int(k.result.record["bytes"]) for k in state.kept.values())
     return {"H": H, "B": B, "values": out, "flux": flux, "record": record, "seconds": time.perf_counter() - t0,
-            "worker": _worker_name(), "refined": refined, "links": links,
+            "worker": worker_name(), "refined": refined, "links": links,
             "links_per_element": links / max(int(visible.sum()), 1),
-            "bytes": kept_bytes + _csr_bytes(state.outside), "rss_bytes": _rss()}
+            "bytes": kept_bytes + _csr_bytes(state.outside), "rss_bytes": rss()}
 
 
 def _padded(a: np.ndarray) -> np.ndarray:

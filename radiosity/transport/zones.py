@@ -35,6 +35,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from radiosity.transport.zone_parts import patch_means, rss, sub_mesh, sub_specular, worker_name
 from raytrace.optics.colour import LUMINOUS
 
 #: the most exchange rounds before the zoned solve reports it did not converge
@@ -72,28 +73,6 @@ class ZoneRows:
         return {"hidden": self.ff.hidden, "rowsum": self.rowsum, "coupled": self.coupled, **self.stats}
 
 
-def sub_mesh(mesh, elems: np.ndarray, patches: np.ndarray):
-    """The mesh of ``patches`` (m,) and their elements ``elems`` (k,), renumbered (vertices
-    kept whole; no hemicube items: the zone's rows are already computed)."""
-    index = np.full(mesh.n_patches, -1, dtype=np.int64)
-    index[patches] = np.arange(len(patches))
-    return replace(mesh, elem_corners=mesh.elem_corners[elems], elem_area=mesh.elem_area[elems],
-                   elem_centroid=mesh.elem_centroid[elems], elem_normal=mesh.elem_normal[elems],
-                   elem_patch=index[mesh.elem_patch[elems]], patch_corners=mesh.patch_corners[patches],
-                   patch_area=mesh.patch_area[patches], patch_centroid=mesh.patch_centroid[patches],
-                   patch_normal=mesh.patch_normal[patches], patch_surface=mesh.patch_surface[patches],
-                   patch_material=mesh.patch_material[patches], patch_polygon=mesh.patch_polygon[patches],
-                   items=())
-
-
-def sub_specular(spec, patches: np.ndarray):
-    """The specular table of ``patches`` only (None stays None)."""
-    if spec is None:
-        return None
-    return replace(spec, kind=spec.kind[patches], specular=spec.specular[patches], ior=spec.ior[patches],
-                   transmittance=spec.transmittance[patches])
-
-
 def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, spec, *, gl=None,
                use_cache: bool = True, cache_folder=None) -> ZoneRows:
     """Zone ``zone``'s rows (its elements against every patch, the whole scene's geometry as
@@ -104,7 +83,7 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
     from radiosity.formfactors import FormFactors
     from radiosity.formfactors.stage import form_factors
 
-    t0, rss0 = time.perf_counter(), _rss()
+    t0, rss0 = time.perf_counter(), rss()
     elems = np.flatnonzero(patch_zone[mesh.elem_patch] == zone)
     patches = np.flatnonzero(patch_zone == zone)
     ff, record = form_factors(mesh, settings, backend=backend, specular=spec, use_cache=use_cache,
@@ -123,7 +102,7 @@ def build_zone(mesh, patch_zone: np.ndarray, zone: int, settings, backend: str, 
                          renderer=ff.renderer, stats={})
     nbytes = sum(int(a.nbytes) for M in (F_zz, outside) for a in (M.data, M.indices, M.indptr))
     stats = {"form_factor_seconds": time.perf_counter() - t0, "bytes": nbytes,
-             "worker": _worker_name(), "rss_bytes": _rss(), "rss_growth_bytes": _rss() - rss0, "record": record}
+             "worker": worker_name(), "rss_bytes": rss(), "rss_growth_bytes": rss() - rss0, "record": record}
     return ZoneRows(zone=zone, elems=elems, patches=patches, mesh=sub_mesh(mesh, elems, patches), ff=sub_ff,
                     outside=outside, rowsum=rowsum, coupled=coupled, stats=stats)
 
@@ -145,7 +124,7 @@ def solve_zone(rows: ZoneRows, values: np.ndarray, direct: np.ndarray, emit_dire
                          sub_materials, settings)
     visible = ~rows.ff.hidden
     leaving = B - materials.emittance[rows.mesh.elem_material] if emit_direct is not None else B
-    out = _patch_means(rows.mesh, leaving, visible)
+    out = patch_means(rows.mesh, leaving, visible)
     if spec is not None:
         from radiosity.scene.materials import MIRROR
 
@@ -154,7 +133,7 @@ def solve_zone(rows: ZoneRows, values: np.ndarray, direct: np.ndarray, emit_dire
     flux = float((a[:, None] * incoming).sum(axis=0)[:3] @ LUMINOUS) if incoming.shape[1] >= 3 else \
         float((a[:, None] * incoming).sum())
     return {"H": H, "B": B, "values": out, "flux": flux, "record": record, "seconds": time.perf_counter() - t0,
-            "worker": _worker_name()}
+            "worker": worker_name()}
 
 
 def exchange_change(flux: np.ndarray, before: np.ndarray) -> float:
@@ -168,15 +147,6 @@ def exchange_change(flux: np.ndarray, before: np.ndarray) -> float:
     if not np.any(scale > 0):
         return 0.0 if not np.any(diff > 0) else 1.0
     return float(np.max(np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), 0.0)))
-
-
-def _patch_means(mesh, values: np.ndarray, visible: np.ndarray) -> np.ndarray:
-    """(m, C) the area-weighted mean of each patch's visible elements' ``values`` (k, C)."""
-    w = mesh.elem_area * visible
-    wsum = np.bincount(mesh.elem_patch, weights=w, minlength=mesh.n_patches)
-    sums = np.stack([np.bincount(mesh.elem_patch, weights=w * values[:, c], minlength=mesh.n_patches)
-                     for c in range(values.shape[1])], axis=1)
-    return sums / np.maximum(wsum, 1e-300)[:, None]
 
 
 def colour_classes(coupled: list) -> list:
@@ -437,23 +407,3 @@ class ZonedSolve:
 def _zone_summary(state) -> dict:
     """A zone state's `summary` (rows or hierarchy), run where the state lives."""
     return state.summary()
-
-
-def _worker_name() -> str:
-    """The address of the Dask worker running this, or "local"."""
-    try:
-        from dask.distributed import get_worker
-
-        return str(get_worker().address)
-    except (ImportError, ValueError):
-        return "local"
-
-
-def _rss() -> int:
-    """This process's resident memory, bytes (0 where psutil is missing)."""
-    try:
-        import psutil
-
-        return int(psutil.Process().memory_info().rss)
-    except ImportError:
-        return 0
