@@ -248,6 +248,53 @@ def test_distant_cluster_link_matches_its_members(tmp_path):
     assert out[5] == pytest.approx(exact, rel=2 * extent), (out[5], exact, extent)
 
 
+#: a receiving cluster's channel, taken at its own members' centroid, against their exact factor
+#: (measured +0.95 %: a point's factor for the head's average, 1 m long at 3 m; +21 % at the
+#: cluster's centroid, before `Tree.channel_centroid`)
+CHANNEL_TOLERANCE = 0.03
+
+DOOR_HEAD_SCENE = HEAD + """
+[[surfaces]]
+name = "lintel"
+polygon = [[0, 0, 2.1], [0, 0, 2.7], [0, 1, 2.7], [0, 1, 2.1]]
+material = "a"
+[[surfaces]]
+name = "head"
+polygon = [[0, 1, 2.1], [0.1, 1, 2.1], [0.1, 0, 2.1], [0, 0, 2.1]]
+material = "a"
+[[surfaces]]
+name = "far wall"
+polygon = [[-3, -1, 0], [-3, 2, 0], [-3, 2, 2.7], [-3, -1, 2.7]]
+material = "a"
+"""
+
+
+def test_receiving_cluster_channel_gathers_where_its_members_are(tmp_path):
+    """A door's lintel (facing -x, 0.6 m2) and its head (the strip under it, facing down, 0.1 m2)
+    in one cluster, receiving from a wall 3 m away that rises above the head's plane: the head's
+    channel (-z, the only member facing down) must gather the head's own exact factor
+    (Lambert, analytic.polygon_to_polygon, which clips the wall to the head's half-space). At the
+    cluster's centroid, 0.26 m above the head, it saw 21 % too much wall (the corridor's door head,
+    docs/large-scenes.md)."""
+    scene = _scene(tmp_path, DOOR_HEAD_SCENE)
+    mesh = build_mesh(scene, 0.05, 0.05)
+    tree = build_tree(mesh, np.ones(mesh.n_elements, bool))
+    door = set(np.flatnonzero(mesh.elem_surface <= 1))
+    cand = [n for n in range(tree.n_nodes) if tree.kind[n] == CLUSTER
+            and set(tree.leaf_elem[tree.lo[n]:tree.hi[n]]) == door]
+    assert cand, "the BVH keeps the lintel and the head in one cluster"
+    wall = [n for n in _polygon_roots(tree) if mesh.elem_surface[tree.leaf_elem[tree.lo[n]]] == 2][0]
+    out, spread = np.zeros(6), np.zeros(2)
+    g = K.geometry(tree)
+    K.link_factor(cand[0], wall, tree.kind, tree.elem, tree.area, tree.n_corners, tree.has_outline,
+                  tree.first_child, tree.n_child, g, g, False, out, spread)
+    head, far = (np.array(scene.surfaces[k].polygons[0], dtype=float) for k in (1, 2))
+    lintel = np.array(scene.surfaces[0].polygons[0], dtype=float)
+    assert out[5] == pytest.approx(polygon_to_polygon(head, far), rel=CHANNEL_TOLERANCE)
+    # and the lintel's channel (-x) its own (measured +1.3 %; +2.2 % at the cluster's centroid)
+    assert out[1] == pytest.approx(polygon_to_polygon(lintel, far), rel=CHANNEL_TOLERANCE)
+
+
 def _furnace(rho, emittance=2.0):
     return f"""
 [materials.wall]

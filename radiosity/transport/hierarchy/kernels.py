@@ -11,7 +11,8 @@ r's SAMPLES points x_i (each standing for 1/SAMPLES of r's area):
   F(x -> disc) = a_j cos_x cos_y / (pi d^2 + a_j) (the disc approximation, finite at d -> 0);
   a cluster is one disc at its area-weighted centroid, of its projected area toward x (from
   its half-axis areas).
-- r a cluster: six factors at its centroid, one per half-axis channel (the cos taken about e_k).
+- r a cluster: six factors, one per half-axis channel (the cos taken about e_k), each at the
+  centroid of the members that channel reaches (`Tree.channel_centroid`).
 
 Visibility is not in these factors: `radiosity.transport.hierarchy.visibility` multiplies it in.
 
@@ -80,9 +81,10 @@ def _axis(k):  # pragma: no cover - compiled
 
 def geometry(tree):
     """The tuple of per-node geometry the kernels read (normal, axes, points, corners, outline,
-    centroid, lower, upper, centre, point_normal), as the tree holds it."""
+    centroid, lower, upper, centre, point_normal, cluster_row, channel_centroid), as the tree
+    holds it."""
     return (tree.normal, tree.axes, tree.points, tree.corners, tree.outline, tree.centroid, tree.lower,
-            tree.upper, tree.centre, tree.point_normal)
+            tree.upper, tree.centre, tree.point_normal, tree.cluster_row, tree.channel_centroid)
 
 
 @njit(cache=True, nogil=True)
@@ -263,10 +265,13 @@ def link_factor(r, s, kind, elem, area, n_corners, has_outline, first_child, n_c
         out[0] = min(total, 1.0)
         f_eff = out[0]
     else:
-        # a receiving cluster: each channel at its centroid; the range over its sample points
+        # a receiving cluster: each channel where its receivers are (the A c_k-weighted centroid
+        # of its members: a door head under a lintel gathers at the head's height, not the
+        # pair's centroid); the range over its sample points
+        cc = Gr[11][Gr[10][r]]
         for ch in range(6):
             ex = _axis(ch)
-            out[ch] = _point_factor(centroid[r, 0], centroid[r, 1], centroid[r, 2], ex[0], ex[1], ex[2], s,
+            out[ch] = _point_factor(cc[ch, 0], cc[ch, 1], cc[ch, 2], ex[0], ex[1], ex[2], s,
                                     kind, elem, area, n_corners, first_child, n_child, Gs, exact_src,
                                     False, per_src, axes[r, ch] / area[r])
         for i in range(SAMPLES):

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from radiosity.transport.hierarchy import kernels as K
-from radiosity.transport.hierarchy.tree import CLUSTER, SAMPLES, orientation_weights
+from radiosity.transport.hierarchy.tree import CLUSTER, SAMPLES, channel_centroids, orientation_weights
 from radiosity.transport.hierarchy.solve import pull_sum
 
 #: reflectors (polygon sides) linked at most: mirrors first, then panes by area
@@ -99,7 +99,7 @@ def image_geometry(tree, m: Reflector):
     """The tree's geometry tuple (`kernels.geometry`) mirrored in m's plane: points and normals
     reflected, element and block outlines reflected with their order reversed (a mirror image is
     counter-clockwise the other way), boxes of the reflected corners, clusters' half-axis areas
-    from their members' reflected normals."""
+    and channel centroids from their members' reflected normals."""
     normal = m.reflect_dirs(tree.normal)
     points = m.reflect_points(tree.points)
     point_normal = m.reflect_dirs(tree.point_normal)
@@ -117,8 +117,10 @@ def image_geometry(tree, m: Reflector):
     axes = np.zeros_like(tree.axes)
     axes[leaf] = orientation_weights(normal[leaf]) * tree.area[leaf, None]
     pull_sum(tree.parent, axes)
+    row, channel = channel_centroids(tree.kind, tree.parent, axes, centroid)
     return (np.ascontiguousarray(normal), axes, np.ascontiguousarray(points), np.ascontiguousarray(corners),
-            np.ascontiguousarray(outline), centroid, lower, upper, centre, np.ascontiguousarray(point_normal))
+            np.ascontiguousarray(outline), centroid, lower, upper, centre, np.ascontiguousarray(point_normal),
+            row, channel)
 
 
 class SpecularLinks:

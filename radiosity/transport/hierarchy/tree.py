@@ -53,6 +53,10 @@ class Tree:
         half-axis weights of a leaf's or planar node's normal (0 for clusters)
     lower, upper : (n, 3) float64 m, bounding box of the node's element vertices;
         centre (n, 3), radius (n,) its bounding sphere; centroid (n, 3) m, area-weighted
+    cluster_row : (n,) int64, a cluster's row of ``channel_centroid``, -1 for other nodes;
+        channel_centroid : (nc, 6, 3) m, per cluster and half-axis k the centroid of its members
+        weighted by A c_k (where the channel's receivers are: a receiving cluster's channel k is
+        evaluated there, `kernels.link_factor`; the cluster's centroid where axes_k = 0)
     points, point_normal : (n, SAMPLES, 3) sample points on the node's elements (m) and their
         unit normals: a leaf's quadrature points (`leaf_points`), a larger node's the 2 x 2
         Gauss points of its outline where it has one, else its leaves' centroids at the area
@@ -94,6 +98,8 @@ class Tree:
     n_corners: np.ndarray
     outline: np.ndarray
     has_outline: np.ndarray
+    cluster_row: np.ndarray
+    channel_centroid: np.ndarray
 
     @property
     def n_nodes(self) -> int:
@@ -264,6 +270,39 @@ def _bottom_up(order_desc, parent, area, centroid_sum, axes, lower, upper):  # p
             upper[p, k] = max(upper[p, k], upper[node, k])
         for k in range(6):
             axes[p, k] += axes[node, k]
+
+
+@njit(cache=True)
+def _channel_sums(kind, parent, cluster_row, axes, centroid, sums):  # pragma: no cover - compiled
+    """sums[cluster_row[p], k] += (the A c_k-weighted centroid sum of each child of cluster p),
+    nodes visited in decreasing number (children after their parents): a planar child or leaf
+    has one normal, so its part is axes_k x its centroid; a cluster child passes its sums on."""
+    for node in range(len(parent) - 1, 0, -1):
+        p = parent[node]
+        if kind[p] != CLUSTER:
+            continue
+        rp = cluster_row[p]
+        for k in range(6):
+            for c in range(3):
+                if kind[node] == CLUSTER:
+                    sums[rp, k, c] += sums[cluster_row[node], k, c]
+                else:
+                    sums[rp, k, c] += axes[node, k] * centroid[node, c]
+
+
+def channel_centroids(kind, parent, axes, centroid):
+    """(cluster_row (n,) int64, channel_centroid (nc, 6, 3) m): per cluster and half-axis k the
+    centroid of its members weighted by their half-axis areas A c_k (axes (n, 6) m2, centroids
+    (n, 3) m; the cluster's centroid where axes_k is 0). The same for a tree's mirror image,
+    given its reflected centroids and axes (`radiosity.transport.hierarchy.specular`)."""
+    clusters = np.flatnonzero(kind == CLUSTER)
+    row = np.full(len(kind), -1, np.int64)
+    row[clusters] = np.arange(len(clusters))
+    sums = np.zeros((len(clusters), 6, 3))
+    _channel_sums(kind, parent, row, axes, centroid, sums)
+    a = axes[clusters][:, :, None]
+    out = np.where(a > 0, sums / np.where(a > 0, a, 1.0), centroid[clusters][:, None, :])
+    return row, np.ascontiguousarray(out)
 
 
 def leaf_points(mesh) -> np.ndarray:
@@ -486,9 +525,11 @@ def build_tree(mesh, visible: np.ndarray) -> Tree:
 
     width = np.where(kind == CLUSTER, 6, 1)
     slot = np.concatenate([[0], np.cumsum(width)[:-1]]).astype(np.int64)
+    cluster_row, channel_centroid = channel_centroids(kind, parent, axes, centroid)
     return Tree(kind=kind, lo=lo, hi=hi, first_child=first_child, n_child=n_child, parent=parent,
                 polygon=polygon.astype(np.int64), elem=elem.astype(np.int64), area=area, normal=normal,
                 axes=axes, coef=coef, lower=lower, upper=upper, centre=centre, radius=radius, centroid=centroid,
                 points=points, point_normal=point_normal, leaf_elem=leaf_elem, elem_node=elem_node,
                 slot=slot, n_slots=int(width.sum()), corners=corners, n_corners=n_corners,
-                outline=outline, has_outline=has_outline)
+                outline=outline, has_outline=has_outline, cluster_row=cluster_row,
+                channel_centroid=channel_centroid)
