@@ -12,9 +12,10 @@ elements (under furniture, inside solids) and renormalise cracks, and what is le
 element's *closure*: what its form factors must sum to, 1 in a closed room.
 
 The links of a leaf's cut (all its ancestors' links) approximate its form factors, and their sum
-misses the closure by the links' error. The leaf's gathered irradiance is scaled by
-closure / (that sum) (`closure_scale`), so the links' error redistributes light instead of making
-or destroying it: a closed room conserves power, and the furnace is exact.
+misses the closure by the links' error. The solve's balance (`radiosity.transport.hierarchy.
+solve.balance`) scales the links' rows and columns to the closures, so the links' error
+redistributes light instead of making or destroying it: a closed room conserves power, and the
+furnace is exact.
 """
 
 from __future__ import annotations
@@ -37,8 +38,6 @@ MORE_RAYS_BUDGET = 1 << 24
 CERTAINLY_HIDDEN = 0.9
 #: rays traced per batch
 BATCH_RAYS = 1 << 20
-#: a leaf's closure scale is clamped to [1 / CLOSURE_CLAMP, CLOSURE_CLAMP]
-CLOSURE_CLAMP = 3.0
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -237,10 +236,3 @@ def _replace_rows(M, rows: np.ndarray, new):
     out.sum_duplicates()
     return out
 
-
-def closure_scale(closure: np.ndarray, cut_sum: np.ndarray, visible: np.ndarray) -> np.ndarray:
-    """(ne,) the factor each visible leaf's gathered irradiance is scaled by: closure / cut_sum,
-    clamped to [1/CLOSURE_CLAMP, CLOSURE_CLAMP] (1 where the links sum to nothing)."""
-    s = np.divide(closure, cut_sum, out=np.ones_like(closure), where=cut_sum > 0)
-    s = np.clip(s, 1.0 / CLOSURE_CLAMP, CLOSURE_CLAMP)
-    return np.where(visible, s, 0.0)
