@@ -33,6 +33,10 @@ HOWELL_REFINED = 1e-4
 HOWELL_TRIANGLES = 0.006
 #: a cluster of a box's faces 10 m away against the sum of its faces' exact factors (measured 0.1 %)
 CLUSTER_TOLERANCE = 0.01
+#: a receiving cluster's channel, taken at its own members' centroid, against their exact factor
+#: (measured +0.95 %: a point's factor for the head's average, 1 m long at 3 m; +21 % at the
+#: cluster's centroid, before `Tree.channel_centroid`)
+CHANNEL_TOLERANCE = 0.03
 #: hierarchical against matrix, per surface, at the same meshing and link_tolerance 1e-4
 #: (measured 0.7 % at most, the panel and the walls; 3.8 % on the panel at 1e-3)
 SURFACE_TOLERANCE = 0.01
@@ -239,19 +243,13 @@ def test_distant_cluster_link_matches_its_members(tmp_path):
     a_sq = 1.0
     power = sum(a_sq * polygon_to_polygon(square, face) for face in faces)  # A_sq F_sq->face = A_face F_face->sq
     assert f_eff * tree.area[cube] == pytest.approx(power, rel=CLUSTER_TOLERANCE)
-    # and the face turned to the square (its bottom, -z) takes about its own share through its
-    # channel, to the cluster's first-order error (the face lies up to the cluster's radius off
-    # its centroid); grazing faces are off more, the sum over them is what the 1 % holds for
-    extent = tree.radius[cube] / np.linalg.norm(tree.centroid[cube] - tree.centroid[rec])
+    # and the face turned to the square (its bottom, -z, the only member facing down) takes its
+    # own factor through its channel, taken at its own centroid (measured 0.04 %; 3 % at the
+    # cluster's centroid, which the face lies the cube's half-height off)
     bottom = [f for f in faces if np.allclose(f[:, 2], 8.0)][0]
     exact = polygon_to_polygon(square, bottom) * a_sq / 0.25  # F_bottom->square
-    assert out[5] == pytest.approx(exact, rel=2 * extent), (out[5], exact, extent)
+    assert out[5] == pytest.approx(exact, rel=CHANNEL_TOLERANCE), (out[5], exact)
 
-
-#: a receiving cluster's channel, taken at its own members' centroid, against their exact factor
-#: (measured +0.95 %: a point's factor for the head's average, 1 m long at 3 m; +21 % at the
-#: cluster's centroid, before `Tree.channel_centroid`)
-CHANNEL_TOLERANCE = 0.03
 
 DOOR_HEAD_SCENE = HEAD + """
 [[surfaces]]
