@@ -38,8 +38,9 @@ def test_two_rooms_zoned_hierarchy_against_whole_hierarchy_and_zoned_matrix(writ
     0.5 % of the matrix (measured 0.12 % lit, 0.06 % dark; the whole scene by the matrix reads
     the same to 1e-5) and within 1 % of the whole hierarchy (measured 0.07 % lit, 0.55 % dark:
     the whole scene's oracle judges the dark room's links by the building's power, the zone's
-    by its own, so the dark room's gap is the whole hierarchy's: 0.49 % below the matrix, the
-    zoned 0.06 % above it), every surface's within
+    by its own, so the dark room's gap was the whole hierarchy's: 0.49 % below the matrix, the
+    zoned 0.06 % above it; 0.20 % above since the occluded links are split, the next test),
+    every surface's within
     3 % of the zoned matrix (measured 1.3 %, a door jamb); the summary names the hierarchy and
     each zone's links."""
     from radiosity.pipeline import solve_scene
@@ -68,6 +69,30 @@ def test_two_rooms_zoned_hierarchy_against_whole_hierarchy_and_zoned_matrix(writ
     worst = max(abs(_mean(zoned, (whole.surface_id == s) & vis) / _mean(matrix, (whole.surface_id == s) & vis) - 1)
                 for s in np.unique(whole.surface_id[vis]))
     assert worst < 3e-2, worst
+
+
+def test_two_rooms_whole_hierarchy_dark_room_against_the_matrix(write_scene):
+    """The two rooms solved whole (no zones) by the hierarchy (balanced, link_tolerance 1e-5),
+    against the whole matrix of the same mesh (the exact system): the dark room, lit only through
+    the door, within 0.35 % of the matrix in its mean illuminance (measured 0.49 % below before
+    the links whose rays all end on the jamb were split rather than dropped, `refine.
+    OCCLUDED_SHARE`; 0.20 % above after), the lit room within 0.35 % (0.05 %, 0.11 %), every
+    surface within 2 % (1.31 %, 1.04 %)."""
+    from radiosity.pipeline import solve_scene
+    from radiosity.scene.load import load_scene
+
+    hier = solve_scene(load_scene(write_scene(_rooms("hierarchical"), "hier.toml")), use_cache=False, workers=1)
+    scene = load_scene(write_scene(_rooms("matrix"), "matrix.toml"))
+    matrix = solve_scene(scene, use_cache=False, workers=1)
+    assert hier.summary["transport"]["method"] == "hierarchical"
+    vis = ~matrix.hidden
+    labels = np.array([scene.surfaces[i].label for i in matrix.surface_id])
+    dark = np.char.startswith(labels, "dark")
+    for room in (dark, ~dark):
+        assert abs(_mean(hier, room & vis) / _mean(matrix, room & vis) - 1) < 3.5e-3
+    worst = max(abs(_mean(hier, (matrix.surface_id == s) & vis) / _mean(matrix, (matrix.surface_id == s) & vis) - 1)
+                for s in np.unique(matrix.surface_id[vis]))
+    assert worst < 2e-2, worst
 
 
 #: the door's threshold, closing the slot under the door between the two floors

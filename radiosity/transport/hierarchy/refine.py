@@ -10,7 +10,10 @@ crosses it: the receiver shows it), one that is not visible at all is dropped. A
 link whose source's radiosity range times its factor exceeds the receiver-relative threshold
 (`radiosity.transport.hierarchy.transport.receiver_thresholds`) is split on the source's side:
 the shadow may fall on the source's dark part (the floor under a desk, seen from above past the
-desk), and the source's mean would then not be what passes.
+desk), and the source's mean would then not be what passes. A link whose rays are all blocked
+but that would carry more than OCCLUDED_SHARE of ``eps`` unoccluded is split, not dropped (its
+few sample points may all miss the part of a large source seen through an opening: the lit
+room's far wall seen from the dark room through the door, `OCCLUDED_SHARE`).
 
 Candidates are processed depth first in chunks (memory stays bounded by the chunk size times the
 depth). `recheck` refines the kept links again after a solve, with the new radiosities: those
@@ -32,6 +35,11 @@ from radiosity.transport.hierarchy.tree import CLUSTER, LEAF, SAMPLES
 CHUNK = 1 << 19
 #: a partly visible link carrying more than this share of eps is split again
 PARTIAL_SHARE = 0.25
+#: a link whose rays are all blocked but that would carry more than this share of eps unoccluded
+#: is split, not dropped, while one of its nodes is no leaf: its sample points may all miss the
+#: part of the source seen through an opening (a room lit through a door: the far wall's sliver
+#: seen past the jamb)
+OCCLUDED_SHARE = 0.25
 
 
 @njit(cache=True)
@@ -90,6 +98,7 @@ class Refiner:
         self._geometry = None
         self.specular = None  # a SpecularLinks casting the visibility of links by way of reflectors
         self.stats = {"candidates": 0, "kept": 0, "occluded": 0, "split_partial": 0, "split_shaded": 0,
+                      "split_occluded": 0,
                       "dense_visibility": 0, "classify_seconds": 0.0, "visibility_seconds": 0.0,
                       "capped": False}
 
@@ -156,8 +165,15 @@ class Refiner:
                     status[fin[shade][again]] = sides[again]
                     self.stats["split_shaded"] += int(again.sum())
                     partial[np.flatnonzero(shade)[again]] = True
+                hidden = (v <= 0) & (via < 0) & (err[fin] > OCCLUDED_SHARE * eps[r[fin], 0])
+                if hidden.any():
+                    sides = _split_sides(r[fin[hidden]], s[fin[hidden]], t.kind, t.area)
+                    again = sides != K.FINAL
+                    status[fin[hidden][again]] = sides[again]
+                    self.stats["split_occluded"] += int(again.sum())
+                    v[np.flatnonzero(hidden)[again]] = -1.0  # neither kept nor counted occluded
                 keep = (v > 0) & ~partial
-                self.stats["occluded"] += int((v <= 0).sum())
+                self.stats["occluded"] += int((v == 0).sum())
                 self._store(r[fin[keep]], s[fin[keep]], f[fin[keep]], v[keep], via)
             cr, cs = K.expand(r, s, status, t.first_child, t.n_child)
             if len(cr):

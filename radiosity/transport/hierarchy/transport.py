@@ -45,8 +45,9 @@ SETTLE_SHARE = 0.01
 #: Cornell box's light over the blocks' shadows) gather 1-2 % too little (docs/large-scenes.md)
 RECEIVER_SHARE = 2e-3
 #: ... with the receiver's irradiance taken as at least this share of the scene's mean, so that
-#: black and unlit surfaces do not refine forever
-DIM_FLOOR = 0.1
+#: black and unlit surfaces do not refine forever; low enough that a room lit only through a
+#: door (sample_rooms/building's study: 4 % of the building's mean) is judged by its own light
+DIM_FLOOR = 1e-2
 
 
 @dataclass
