@@ -18,6 +18,10 @@ error is measured against the whole scene by the matrix (the exact system of the
 each room's (surfaces named ROOM-...) mean illuminance and each surface's.
 
     python benchmarks/zones.py --preset balanced --link-tolerance 1e-5
+    python benchmarks/zones.py --preset balanced --whole-only     # the whole runs, per room
+
+A last table gives per room the whole matrix's and each hierarchy's mean illuminance (lux), the
+error, and the room's worst surface.
 
 Timings are noisy on a shared machine: compare the rows of one run.
 """
@@ -61,6 +65,32 @@ def _errors(sol, ref, labels) -> tuple[float, float, float]:
     return worst(rooms), worst(ref.surface_id), float(np.percentile(rel, 95))
 
 
+def _rooms_table(runs, whole, labels) -> None:
+    """Per room: the whole matrix's mean illuminance, each hierarchy's and its error, and the
+    room's worst surface by each (area-weighted means)."""
+    vis = ~whole.hidden
+    rooms = np.array([labels[s].split("-")[0] for s in whole.surface_id])
+    hier = [n for n in runs if "hierarchy" in n]
+
+    def mean(sol, sel):
+        a = whole.area[sel]
+        return float((a * sol.irradiance[sel, 1]).sum() / a.sum())
+
+    print("\n| room | matrix lx | " + " | ".join(f"{n} lx | error | worst surface" for n in hier) + " |")
+    print("|---|---|" + "---|---|---|" * len(hier))
+    for g in np.unique(rooms[vis]):
+        sel = vis & (rooms == g)
+        ref = mean(whole, sel)
+        cells = []
+        for n in hier:
+            sol = runs[n][0]
+            worst = max(((mean(sol, sel & (whole.surface_id == s)) / mean(whole, sel & (whole.surface_id == s)) - 1,
+                          labels[s]) for s in np.unique(whole.surface_id[sel])), key=lambda t: abs(t[0]))
+            cells.append(f"{mean(sol, sel):.3f} | {100 * (mean(sol, sel) / ref - 1):+.2f} % | "
+                         f"{worst[1]} {100 * worst[0]:+.2f} %")
+        print(f"| {g} | {ref:.3f} | " + " | ".join(cells) + " |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -68,6 +98,7 @@ def main():
     ap.add_argument("--link-tolerance", type=float, default=None, help="the hierarchy's (default: the preset's)")
     ap.add_argument("--max-patch-area", type=float, default=None, help="m2 (default: the scene's preset)")
     ap.add_argument("--elements-per-patch", type=int, default=1)
+    ap.add_argument("--whole-only", action="store_true", help="only the whole scene, by the matrix and the hierarchy")
     args = ap.parse_args()
     cache = tempfile.mkdtemp(prefix="zones-bench-cache-")
     os.environ["RADIOSITY_CACHE"] = cache  # the workers inherit it; nothing read from an old run
@@ -90,6 +121,8 @@ def main():
     for name, zones, transport, workers in (("whole matrix", "none", "matrix", 1), ("zoned matrix", None, "matrix", 0),
                                             ("whole hierarchy", "none", "hierarchical", 1),
                                             ("zoned hierarchy", None, "hierarchical", 0)):
+        if args.whole_only and zones is None:
+            continue
         settings = scene_settings(scene, transport=transport, **({"zones": zones} if zones else {}), **over)
         rss0 = _rss()
         t0 = time.perf_counter()
@@ -104,6 +137,8 @@ def main():
           f"backend {whole.summary['form_factors']['backend']}, tolerance {whole_settings.tolerance:g}, "
           f"link_tolerance {whole_settings.link_tolerance:g}, rays {whole_settings.rays}")
     for name in ("zoned matrix", "zoned hierarchy"):
+        if name not in runs:
+            continue
         z = runs[name][0].summary["zones"]
         print(f"{name}: {z['count']} zones ({z['method']}) on {args.workers} workers, transport {z['transport']}, "
               f"{z['rounds']} rounds, last change {z['change']:.2e}, {z['exchanged_lm']:.1f} lm through the openings")
@@ -121,6 +156,12 @@ def main():
         links = tr.get("links", "")
         print(f"| {name} | {wall:.2f} | {t.get('form_factors', 0):.2f} | {t.get('solve', 0):.2f} | {links} | "
               f"{kept / 1e6:.2f} MB | {mem} | {100 * room:.3f} % | {100 * surf:.3f} % | {100 * p95:.3f} % |")
+    per_el = [f"{n}: {runs[n][0].summary['transport']['links_per_element']:.1f}" for n in runs
+              if "hierarchy" in n and runs[n][0].summary.get("transport")]
+    print("\n| links/el | " + " | ".join(per_el) + " |")
+    _rooms_table(runs, whole, labels)
+    if args.whole_only:
+        return
     zm, zh = runs["zoned matrix"][0].summary["zones"], runs["zoned hierarchy"][0].summary["zones"]
     print("\n| zone | elements | matrix: rows bytes | of the whole's | seconds | worker memory added | "
           "hierarchy: links | links/el | seconds | bytes kept | worker memory added | worker RSS |")
