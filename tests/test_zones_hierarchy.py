@@ -95,6 +95,32 @@ def test_two_rooms_whole_hierarchy_dark_room_against_the_matrix(write_scene):
     assert worst < 2e-2, worst
 
 
+def test_sample_building_whole_hierarchy_each_room_against_the_matrix():
+    """sample_rooms/building at the balanced preset (its own link_tolerance, 3e-5) solved whole
+    by the hierarchy against the whole matrix of the same mesh: each room's mean illuminance
+    within 1.2 % (measured: the study, lit only through its door, 1.71 % below before the
+    occluded links were split and `DIM_FLOOR` lowered, 0.91 % after; the other rooms 0.21 % at
+    most), every surface within 5 % (6.29 % before, the study's north wall; 4.10 % after, the
+    bedroom's door head)."""
+    from radiosity.pipeline import scene_settings, solve_scene
+    from radiosity.scene.load import load_scene
+
+    scene = load_scene(ROOT / "sample_rooms" / "building" / "scene.toml")
+    labels = [s.label for s in scene.surfaces]
+    sols = {t: solve_scene(scene, scene_settings(scene, transport=t, zones="none", preset="balanced"),
+                           use_cache=False, workers=1) for t in ("matrix", "hierarchical")}
+    ref, hier = sols["matrix"], sols["hierarchical"]
+    assert hier.summary["transport"]["link_tolerance"] == pytest.approx(3e-5)
+    vis = ~ref.hidden
+    room = np.array([labels[s].split("-")[0] for s in ref.surface_id])
+    for r in np.unique(room[vis]):
+        sel = vis & (room == r)
+        assert abs(_mean(hier, sel) / _mean(ref, sel) - 1) < 1.2e-2, (r, _mean(hier, sel), _mean(ref, sel))
+    worst = max(abs(_mean(hier, vis & (ref.surface_id == s)) / _mean(ref, vis & (ref.surface_id == s)) - 1)
+                for s in np.unique(ref.surface_id[vis]))
+    assert worst < 5e-2, worst
+
+
 #: the door's threshold, closing the slot under the door between the two floors
 SILL = ('[[surfaces]]\nname = "lit-sill"\npolygon = [[3, 1.05, 0], [3.1, 1.05, 0], [3.1, 1.95, 0], [3, 1.95, 0]]\n'
         'material = "floor"\n')
