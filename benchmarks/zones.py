@@ -141,13 +141,13 @@ def main():
     print("\n| run | wall s | form factors s | solve s | links | bytes kept | memory added | worst room | "
           "worst surface | element p95 |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, (sol, wall, rss, _) in runs.items():
+    for name, (sol, wall, grown, _) in runs.items():
         t = sol.summary["timings"]
         tr = sol.summary.get("transport") or {}
         z = sol.summary.get("zones")
         kept = sum(p["bytes"] for p in z["per_zone"]) if z else tr.get("bytes", whole_bytes)
         mem = (f"max {max(p['rss_growth_bytes'] for p in z['per_zone']) / 1e6:.0f} MB a zone's worker" if z
-               else f"{rss / 1e6:.0f} MB (this process)")
+               else f"{grown / 1e6:.0f} MB (this process)")
         room, surf, p95 = _errors(sol, whole, labels)
         links = tr.get("links", "")
         print(f"| {name} | {wall:.2f} | {t.get('form_factors', 0):.2f} | {t.get('solve', 0):.2f} | {links} | "
