@@ -46,3 +46,10 @@ nav:
       - How it works: how-it-works.md
       - Validation: validation.md
       - Benchmarks: benchmarks.md
+  - Engineering notes:
+      - "The cold analyze (cli-2s)": notes/cli-2s.md
+      - "Zones' own hierarchy (zone-hier)": notes/zone-hier.md
+      - "Per-surface accuracy (hier-accuracy)": notes/hier-accuracy.md
+      - "Mirror and pane links (hier-specular)": notes/hier-specular.md
+      - "Dim rooms of a building (hier-dimrooms)": notes/hier-dimrooms.md
+      - "Visibility through a door (hier-visibility)": notes/hier-visibility.md
