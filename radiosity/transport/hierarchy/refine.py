@@ -52,15 +52,17 @@ def _split_sides(rs, ss, kind, area):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _split_source_first(rs, ss, kind):  # pragma: no cover - compiled
-    """(m,) SPLIT_S where the source is no leaf, else SPLIT_R where the receiver is none, else
-    FINAL."""
+def _split_first(rs, ss, kind, source):  # pragma: no cover - compiled
+    """(m,) which side of each link to split: with ``source`` SPLIT_S where the source is no
+    leaf, else SPLIT_R where the receiver is none; without, the receiver first; FINAL where
+    both are leaves."""
     out = np.empty(len(rs), np.int8)
     for t in range(len(rs)):
-        if kind[ss[t]] != LEAF:
-            out[t] = K.SPLIT_S
-        elif kind[rs[t]] != LEAF:
-            out[t] = K.SPLIT_R
+        first, second = (ss[t], rs[t]) if source else (rs[t], ss[t])
+        if kind[first] != LEAF:
+            out[t] = K.SPLIT_S if source else K.SPLIT_R
+        elif kind[second] != LEAF:
+            out[t] = K.SPLIT_R if source else K.SPLIT_S
         else:
             out[t] = K.FINAL
     return out
@@ -71,21 +73,6 @@ def _effective(tree, r, ff):
     if ff.shape[1] == 1:
         return ff[:, 0].astype(np.float64)
     return (ff.astype(np.float64) * tree.axes[r]).sum(axis=1) / tree.area[r]
-
-
-@njit(cache=True)
-def _split_receiver_first(rs, ss, kind):  # pragma: no cover - compiled
-    """(m,) SPLIT_R where the receiver is no leaf, else SPLIT_S where the source is none, else
-    FINAL."""
-    out = np.empty(len(rs), np.int8)
-    for t in range(len(rs)):
-        if kind[rs[t]] != LEAF:
-            out[t] = K.SPLIT_R
-        elif kind[ss[t]] != LEAF:
-            out[t] = K.SPLIT_S
-        else:
-            out[t] = K.FINAL
-    return out
 
 
 class Refiner:
@@ -149,7 +136,7 @@ class Refiner:
                 partial = (v > 0) & (v < 1) & heavy
                 if partial.any():
                     # a shadow's edge crosses the link: resolve it on the receiver, where it shows
-                    sides = _split_receiver_first(r[fin[partial]], s[fin[partial]], t.kind)
+                    sides = _split_first(r[fin[partial]], s[fin[partial]], t.kind, False)
                     again = sides != K.FINAL
                     status[fin[partial][again]] = sides[again]
                     self.stats["split_partial"] += int(again.sum())
@@ -160,7 +147,7 @@ class Refiner:
                 shade = (v > 0) & (v < 1) & ~partial & (via < 0) & (
                     b_oracle[fs, 1] * t.area[fr] * _effective(t, fr, f[fin]) > eps[fr, 1])
                 if shade.any():
-                    sides = _split_source_first(fr[shade], fs[shade], t.kind)
+                    sides = _split_first(fr[shade], fs[shade], t.kind, True)
                     again = sides != K.FINAL
                     status[fin[shade][again]] = sides[again]
                     self.stats["split_shaded"] += int(again.sum())
@@ -244,7 +231,7 @@ class Refiner:
             shade = ((status == K.FINAL) & (vm > 0) & (vm < VIS_SCALE)
                      & (b_oracle[s[maybe], 1] * carried[maybe] / SAMPLES > eps[r[maybe], 1]))
             if shade.any():
-                status[shade] = _split_source_first(r[maybe][shade], s[maybe][shade], t.kind)
+                status[shade] = _split_first(r[maybe][shade], s[maybe][shade], t.kind, True)
                 self.stats["split_shaded"] += int((status[shade] != K.FINAL).sum())
             go = (status == K.SPLIT_R) | (status == K.SPLIT_S)
             idx = maybe[go]
