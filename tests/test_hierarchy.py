@@ -503,6 +503,14 @@ def test_office_dim_receivers_match_matrix_per_surface():
     rel = np.abs(eh / em - 1.0)
     assert rel.max() < SURFACE_TOLERANCE, dict(zip([s.label for s in scene.surfaces], rel.round(4)))
     assert abs(sols["hierarchical"].summary["energy"]["relative_residual"]) < 0.001
+    # the knob: [solve] receiver_share = 0 turns the second test off, fewer links, the panels'
+    # error back above the tolerance (measured 1.5 %)
+    st = scene_settings(scene, transport="hierarchical", backend="raycast", receiver_share=0.0)
+    off = solve_scene(scene, dataclasses.replace(st, max_patch_area=st.max_element_area), workers=1, use_cache=False)
+    t_on, t_off = sols["hierarchical"].summary["transport"], off.summary["transport"]
+    assert t_off["receiver_share"] == 0.0 and t_on["receiver_share"] == pytest.approx(2e-3)
+    assert t_off["links"] < t_on["links"]
+    assert np.abs(_surface_means(off, n) / em - 1.0).max() > SURFACE_TOLERANCE
 
 
 # --- through the command line ------------------------------------------------------------------
@@ -529,6 +537,22 @@ def test_bad_link_tolerance_is_one_line_exit_2(tmp_path, value, words):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert "bad.toml" in lines[0] and "solve.link_tolerance" in lines[0], lines[0]
+    assert words in lines[0], lines[0]
+    assert not (tmp_path / "out" / "solution.npz").exists()
+
+
+@pytest.mark.parametrize("value, words", [("-1e-3", "must be positive (or 0 for off)"), ('"more"', "number"),
+                                          ("1.5", "below 1"), ("nan", "not a finite number")])
+def test_bad_receiver_share_is_one_line_exit_2(tmp_path, value, words):
+    from conftest import run_cli
+
+    scene = tmp_path / "bad.toml"
+    scene.write_text(BOX_ROOM + f"[solve]\nreceiver_share = {value}\n")
+    proc = run_cli("solve", scene, "-o", tmp_path / "out")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "bad.toml" in lines[0] and "solve.receiver_share" in lines[0], lines[0]
     assert words in lines[0], lines[0]
     assert not (tmp_path / "out" / "solution.npz").exists()
 

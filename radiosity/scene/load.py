@@ -402,7 +402,7 @@ SOLVE_KEYS = {
     "min_element_area": float, "max_elements": int, "max_subdivision_depth": int,
     "map_texel": float,  # illumination maps' texel size (length unit)
     "spectral_bands": int,  # the spectral solve's bands (radiosity.scene.spectra)
-    "transport": str, "link_tolerance": float,  # the light transport (radiosity.scene.settings)
+    "transport": str, "link_tolerance": float, "receiver_share": float,  # the light transport (radiosity.scene.settings)
     "zones": str,  # "none" | "auto": the scene whole, or zone by zone (radiosity.mesh.zones)
 }
 
@@ -411,7 +411,7 @@ ZONE_MODES = ("none", "auto")
 
 
 #: [solve] keys whose 0 is documented as "off"
-ZERO_MEANS_OFF = ("subdivision_threshold",)
+ZERO_MEANS_OFF = ("subdivision_threshold", "receiver_share")
 
 
 def _read_solve(top: Table) -> dict:

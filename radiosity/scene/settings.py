@@ -18,7 +18,11 @@ AUTO_HIERARCHY_ELEMENTS estimated elements, where it is faster, and the hierarch
 (benchmarks/scale.py measured the crossover). ``link_tolerance`` is the hierarchy's: a link is
 kept when the power it carries is below that share of the power all surfaces send out; per
 preset: draft 3e-4, balanced 3e-5, fine 1e-5, reference 1e-5 (balanced at 3e-5: the office floor
-at 240k within 1 % of Mitsuba 3 at the time 1e-4 took, benchmarks/scale.py).
+at 240k within 1 % of Mitsuba 3 at the time 1e-4 took, benchmarks/scale.py). ``receiver_share``
+is its second test, after each solve: a link is also split where sending the source's mean could
+be off by more than that share of what the receiver gathers (a dim surface lit by a bright
+neighbour); 0 turns it off (default 2e-3; the office floor at 240k: 69 s with it, the work plane
+-0.002 % of the matrix, p95 point 0.39 %; 51.5 s without, +0.15 %, 0.77 %).
 
 ``fine`` also refines adaptively (subdivision_threshold 0.15, down to a sixteenth of an element,
 at most four times the elements); the others mesh uniformly unless ``[solve]`` asks for it.
@@ -88,6 +92,8 @@ class Settings:
     method : "gauss-seidel" (with an ambient correction) | "jacobi" | "gmres"
     transport : "auto" | "matrix" | "hierarchical" (see the module docstring)
     link_tolerance : the hierarchy's link threshold, a share of the power the surfaces send out
+    receiver_share : the hierarchy's receiver-relative threshold, a share of what a receiver
+        gathers (0: off; `radiosity.transport.hierarchy.transport.receiver_thresholds`)
     """
 
     preset: str
@@ -108,6 +114,7 @@ class Settings:
     map_texel: float = 0.02
     transport: str = "auto"
     link_tolerance: float = 3e-5
+    receiver_share: float = 2e-3
     zones: str = "none"
 
     def formfactor_key(self) -> dict:
@@ -141,7 +148,7 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         explicit["max_element_area"] = explicit["max_patch_area"] / p["elements_per_patch"]
     for key in ("hemicube", "rays", "tolerance", "backend", "method", "max_sweeps",
                 "specular_depth", "specular_threshold", "subdivision_threshold", "max_elements",
-                "max_subdivision_depth", "transport", "link_tolerance", "zones"):
+                "max_subdivision_depth", "transport", "link_tolerance", "receiver_share", "zones"):
         if key in solve:
             explicit[key] = solve[key]
     explicit.update({k: v for k, v in overrides.items() if v is not None})
@@ -154,6 +161,9 @@ def resolve_settings(solve: dict, total_area: float, unit_scale: float, **overri
         raise InputError(file, "solve.transport", f"'{s.transport}' is not one of {', '.join(TRANSPORTS)}")
     if not (isinstance(s.link_tolerance, (int, float)) and 0 < s.link_tolerance < 1):
         raise InputError(file, "solve.link_tolerance", f"{s.link_tolerance!r} must be a number above 0 and below 1")
+    if not (isinstance(s.receiver_share, (int, float)) and not isinstance(s.receiver_share, bool)
+            and 0 <= s.receiver_share < 1):
+        raise InputError(file, "solve.receiver_share", f"{s.receiver_share!r} must be a number from 0 (off) to below 1")
     if not 8 <= s.hemicube <= 4096 or s.hemicube % 2:
         raise InputError(file, "solve.hemicube", f"{s.hemicube} must be an even number from 8 to 4096")
     if s.tolerance >= 1:

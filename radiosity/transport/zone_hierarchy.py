@@ -178,14 +178,16 @@ def solve_zone_hierarchy(state: ZoneHierarchy, values: np.ndarray, direct: np.nd
             ref = first_of(ref_incoming)
             ref_power = float((area_v * (((emit if send else 0.0) + rho * ref) @ LUMINOUS)).sum())
             kept = Kept(solve_hierarchy(sub, state.engine, hidden=state.hidden, closure=state.closure, direct=ref,
-                                        link_tolerance=settings.link_tolerance, offset=offset,
+                                        link_tolerance=settings.link_tolerance,
+                                  receiver_share=settings.receiver_share, offset=offset,
                                         max_links=max_links_for(sub.n_elements), **common), ref_power)
         if kept is not None and power <= REFINE_GROWTH * kept.power:
             res = resolve_hierarchy(kept.result, closure=state.closure, direct=first, B0=kept.result.B, **common)
             state.kept[(light, triple)] = Kept(res, kept.power)
         elif power > 0:
             res = solve_hierarchy(sub, state.engine, hidden=state.hidden, closure=state.closure, direct=first,
-                                  link_tolerance=settings.link_tolerance, offset=offset,
+                                  link_tolerance=settings.link_tolerance,
+                                  receiver_share=settings.receiver_share, offset=offset,
                                   max_links=max_links_for(sub.n_elements), **common)
             state.kept[(light, triple)] = Kept(res, power)
             refined = True

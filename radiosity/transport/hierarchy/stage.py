@@ -97,7 +97,8 @@ def solve(mesh, leaf: LeafRays, direct, rho_m, emit_m, spec, settings, emit_dire
 
             specular = SpecularLinks.plan(mesh, spec, leaf.engine, leaf.tri_patch, offset)
     res = solve_hierarchy(mesh, leaf.engine, hidden=leaf.hidden, closure=leaf.closure, rho=rho, emit=emit,
-                          direct=first, link_tolerance=settings.link_tolerance, tolerance=settings.tolerance,
+                          direct=first, link_tolerance=settings.link_tolerance,
+                          receiver_share=settings.receiver_share, tolerance=settings.tolerance,
                           max_sweeps=settings.max_sweeps, send_emission=emit_direct is None, opaque=opaque,
                           offset=offset, panes=panes, specular=specular,
                           max_links=max_links_for(mesh.n_elements) if max_links is None else max_links, log=log)

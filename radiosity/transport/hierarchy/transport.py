@@ -42,7 +42,8 @@ SETTLE_SHARE = 0.01
 #: after a solve, a link is also split where sending its source's mean could be off by more than
 #: this share of what its receiver gathers (`receiver_thresholds`): the absolute eps alone lets a
 #: dim receiver beside a bright, uneven source (an emitting panel next to the wall it lights, the
-#: Cornell box's light over the blocks' shadows) gather 1-2 % too little (docs/large-scenes.md)
+#: Cornell box's light over the blocks' shadows) gather 1-2 % too little (docs/large-scenes.md);
+#: ``[solve] receiver_share`` (radiosity.scene.settings) sets it per scene, 0 turning it off
 RECEIVER_SHARE = 2e-3
 #: ... with the receiver's irradiance taken as at least this share of the scene's mean, so that
 #: black and unlit surfaces do not refine forever; low enough that a room lit only through a
@@ -88,13 +89,18 @@ def oracle_radiosity(tree, S_elem: np.ndarray) -> np.ndarray:
     return np.stack([peak, peak + low], axis=1)
 
 
-def receiver_thresholds(tree, H_elem: np.ndarray, eps: float, area_v: np.ndarray) -> np.ndarray:
+def receiver_thresholds(tree, H_elem: np.ndarray, eps: float, area_v: np.ndarray,
+                        share: float = RECEIVER_SHARE) -> np.ndarray:
     """(n, 2) lm, the two thresholds of a link to each receiver node (`kernels.classify`): the
-    oracle's ``eps``, and RECEIVER_SHARE x A_r x the least irradiance of r's leaves (luminous,
+    oracle's ``eps``, and ``share`` x A_r x the least irradiance of r's leaves (luminous,
     lux, from the last solve ``H_elem`` (ne, 3); at least DIM_FLOOR x the area-weighted mean
     over the visible elements, ``area_v`` (ne,) m2, 0 where hidden) for the error of sending a
-    source's mean where the receiver sees its bright and dark parts unequally."""
+    source's mean where the receiver sees its bright and dark parts unequally; ``share`` 0: no
+    second test (the second threshold infinite)."""
     out = np.full((tree.n_nodes, 2), float(eps))
+    if not share > 0.0:
+        out[:, 1] = np.inf
+        return out
     y = np.asarray(H_elem, dtype=np.float64) @ LUMINOUS
     mean = float((area_v * y).sum() / max(float(area_v.sum()), 1e-300))
     if not mean > 0.0:
@@ -105,14 +111,14 @@ def receiver_thresholds(tree, H_elem: np.ndarray, eps: float, area_v: np.ndarray
     leaf = tree.elem >= 0
     low[leaf] = -y[tree.elem[leaf]]
     pull_max(tree.parent, low)  # -(the least over each node's leaves)
-    out[:, 1] = RECEIVER_SHARE * tree.area * -low
+    out[:, 1] = share * tree.area * -low
     return out
 
 
 def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_tolerance: float,
                     tolerance: float = 1e-4, max_sweeps: int = 10_000, send_emission: bool = True,
                     opaque=None, offset: float, panes=None, specular=None, max_links=None,
-                    log=None) -> HierarchyResult:
+                    log=None, receiver_share: float = RECEIVER_SHARE) -> HierarchyResult:
     """Solve ``mesh`` hierarchically (see the module docstring).
 
     engine : raytrace Intersector over the mesh's patches (visibility rays)
@@ -182,7 +188,7 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
         eps = link_tolerance * float((area_v * (S @ LUMINOUS)).sum())
         t0 = time.perf_counter()
         n_before = len(links)
-        thresholds = receiver_thresholds(tree, result.H, eps, area_v)
+        thresholds = receiver_thresholds(tree, result.H, eps, area_v, receiver_share)
         split = refiner.recheck(oracle_radiosity(tree, S), thresholds,
                                 factors=specular.factors() if specular is not None else None)
         timings["refine"] += time.perf_counter() - t0
@@ -205,7 +211,7 @@ def solve_hierarchy(mesh, engine, *, hidden, closure, rho, emit, direct, link_to
         "bytes": int(links.nbytes + tree.nbytes),
         "rounds": int(rounds),
         "error_estimate": float(max(result.error_bound, link_error)),
-        "link_tolerance": float(link_tolerance),
+        "link_tolerance": float(link_tolerance), "receiver_share": float(receiver_share),
         "nodes": int(tree.n_nodes),
         "clusters": int((tree.kind == CLUSTER).sum()),
         "leaves": n_leaves,
