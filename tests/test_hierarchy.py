@@ -525,34 +525,22 @@ material = "w"
 """
 
 
-@pytest.mark.parametrize("value, words", [("0", "must be positive"), ("-1e-4", "must be positive"),
-                                          ('"fine"', "number"), ("1.5", "below 1"), ("true", "number")])
-def test_bad_link_tolerance_is_one_line_exit_2(tmp_path, value, words):
+@pytest.mark.parametrize("key, value, words", [
+    ("link_tolerance", "0", "must be positive"), ("link_tolerance", "-1e-4", "must be positive"),
+    ("link_tolerance", '"fine"', "number"), ("link_tolerance", "1.5", "below 1"),
+    ("link_tolerance", "true", "number"),
+    ("receiver_share", "-1e-3", "must be positive (or 0 for off)"), ("receiver_share", '"more"', "number"),
+    ("receiver_share", "1.5", "below 1"), ("receiver_share", "nan", "not a finite number")])
+def test_bad_link_tolerance_or_receiver_share_is_one_line_exit_2(tmp_path, key, value, words):
     from conftest import run_cli
 
     scene = tmp_path / "bad.toml"
-    scene.write_text(BOX_ROOM + f"[solve]\nlink_tolerance = {value}\n")
+    scene.write_text(BOX_ROOM + f"[solve]\n{key} = {value}\n")
     proc = run_cli("solve", scene, "-o", tmp_path / "out")
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert "bad.toml" in lines[0] and "solve.link_tolerance" in lines[0], lines[0]
-    assert words in lines[0], lines[0]
-    assert not (tmp_path / "out" / "solution.npz").exists()
-
-
-@pytest.mark.parametrize("value, words", [("-1e-3", "must be positive (or 0 for off)"), ('"more"', "number"),
-                                          ("1.5", "below 1"), ("nan", "not a finite number")])
-def test_bad_receiver_share_is_one_line_exit_2(tmp_path, value, words):
-    from conftest import run_cli
-
-    scene = tmp_path / "bad.toml"
-    scene.write_text(BOX_ROOM + f"[solve]\nreceiver_share = {value}\n")
-    proc = run_cli("solve", scene, "-o", tmp_path / "out")
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert "bad.toml" in lines[0] and "solve.receiver_share" in lines[0], lines[0]
+    assert "bad.toml" in lines[0] and f"solve.{key}" in lines[0], lines[0]
     assert words in lines[0], lines[0]
     assert not (tmp_path / "out" / "solution.npz").exists()
 
