@@ -21,7 +21,7 @@ from radiosity.scene.daylight_tables import read_site, read_sky, read_sun
 from radiosity.scene.medium import read_medium
 from radiosity.scene.model import LENGTH_UNITS, Grid, Luminaire, Material, Scene, Surface, View, Zone
 from radiosity.scene.photons import read_photons
-from radiosity.scene.table import Table, _missing, _points
+from radiosity.scene.table import Table, _missing, _points, named_entries
 
 
 # ---------------------------------------------------------------------------------------------
@@ -254,17 +254,8 @@ def _mesh_surface(t: Table, materials, scale, folder: Path, lights: list | None 
 
 
 def _read_luminaires(top: Table, scale: float, folder: Path) -> list:
-    raw = top.raw("luminaires", [])
-    if not isinstance(raw, list):
-        raise top.error("luminaires", "expected an array of tables [[luminaires]]")
     out = []
-    names = set()
-    for i, entry in enumerate(raw):
-        t = Table(top.file, f"luminaires[{i}]", entry)
-        name = t.string("name", f"luminaire-{i}")
-        if name in names:
-            raise t.error("name", f"duplicate luminaire name '{name}'")
-        names.add(name)
+    for _, t, name in named_entries(top, "luminaires", "luminaire", "luminaire"):
         position = (t.vector("position") if t.has("position") else _missing(t, "position")) * scale
         aim = t.vector("aim", default=[0, 0, -1])
         if np.linalg.norm(aim) == 0:
