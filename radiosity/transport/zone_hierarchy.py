@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radiosity.scene import tolerances
-from radiosity.transport.zone_parts import patch_means, rss, sub_mesh, worker_name
+from radiosity.transport.zone_parts import exchanged_flux, patch_means, rss, sub_mesh, worker_name
 from raytrace.optics.colour import LUMINOUS
 
 #: the links are refined afresh when the zone's sent light exceeds this many times what they
@@ -169,26 +169,28 @@ def solve_zone_hierarchy(state: ZoneHierarchy, values: np.ndarray, direct: np.nd
             f = _padded(direct[:, sl] + light[:, sl])
             return f + _padded(emit_direct[:, sl]) if emit_direct is not None else f
 
+        def sent_power(f, rho=rho, emit=emit, send=send):  # lm the zone's surfaces send under first shot f
+            return float((area_v * (((emit if send else 0.0) + rho * f) @ LUMINOUS)).sum())
+
         first = first_of(incoming)
-        power = float((area_v * (((emit if send else 0.0) + rho * first) @ LUMINOUS)).sum())
+        power = sent_power(first)
         kept = state.kept.get((light, triple))
         common = dict(rho=rho, emit=emit, tolerance=settings.tolerance, max_sweeps=settings.max_sweeps,
                       send_emission=send)
+
+        def refine_and_solve(d, common=common):
+            return solve_hierarchy(sub, state.engine, hidden=state.hidden, closure=state.closure, direct=d,
+                                   link_tolerance=settings.link_tolerance, receiver_share=settings.receiver_share,
+                                   offset=offset, max_links=max_links_for(sub.n_elements), **common)
+
         if kept is None and ref_incoming is not None:  # the links it had, refined again (a lost worker)
             ref = first_of(ref_incoming)
-            ref_power = float((area_v * (((emit if send else 0.0) + rho * ref) @ LUMINOUS)).sum())
-            kept = Kept(solve_hierarchy(sub, state.engine, hidden=state.hidden, closure=state.closure, direct=ref,
-                                        link_tolerance=settings.link_tolerance,
-                                  receiver_share=settings.receiver_share, offset=offset,
-                                        max_links=max_links_for(sub.n_elements), **common), ref_power)
+            kept = Kept(refine_and_solve(ref), sent_power(ref))
         if kept is not None and power <= REFINE_GROWTH * kept.power:
             res = resolve_hierarchy(kept.result, closure=state.closure, direct=first, B0=kept.result.B, **common)
             state.kept[(light, triple)] = Kept(res, kept.power)
         elif power > 0:
-            res = solve_hierarchy(sub, state.engine, hidden=state.hidden, closure=state.closure, direct=first,
-                                  link_tolerance=settings.link_tolerance,
-                                  receiver_share=settings.receiver_share, offset=offset,
-                                  max_links=max_links_for(sub.n_elements), **common)
+            res = refine_and_solve(first)
             state.kept[(light, triple)] = Kept(res, power)
             refined = True
         else:  # no light reaches the zone yet: nothing to refine for
@@ -202,8 +204,7 @@ def solve_zone_hierarchy(state: ZoneHierarchy, values: np.ndarray, direct: np.nd
             results.append(res)
     leaving = B - materials.emittance[sub.elem_material] if emit_direct is not None else B
     out = patch_means(sub, leaving, visible)
-    flux = float((area_v[:, None] * incoming).sum(axis=0)[:3] @ LUMINOUS) if C >= 3 else \
-        float((area_v[:, None] * incoming).sum())
+    flux = exchanged_flux(area_v, incoming)
     record = {"method": results[0].method if results else "hierarchical",
               "iterations": int(sum(r.iterations for r in results)),
               "final_residual": max((float(r.residual) for r in results), default=0.0),

@@ -9,6 +9,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from raytrace.optics.colour import LUMINOUS
+
 
 def sub_mesh(mesh, elems: np.ndarray, patches: np.ndarray):
     """The mesh of ``patches`` (m,) and their elements ``elems`` (k,), renumbered (vertices
@@ -39,6 +41,14 @@ def patch_means(mesh, values: np.ndarray, visible: np.ndarray) -> np.ndarray:
     sums = np.stack([np.bincount(mesh.elem_patch, weights=w * values[:, c], minlength=mesh.n_patches)
                      for c in range(values.shape[1])], axis=1)
     return sums / np.maximum(wsum, 1e-300)[:, None]
+
+
+def exchanged_flux(area_v: np.ndarray, incoming: np.ndarray) -> float:
+    """The luminous flux (lm) arriving through a zone's openings: its visible elements' areas
+    ``area_v`` (k,) m2 times the light from the other zones ``incoming`` (k, C) lux, weighted by
+    the luminous weights over the first three channels (the plain sum where there are fewer)."""
+    per_channel = (area_v[:, None] * incoming).sum(axis=0)
+    return float(per_channel[:3] @ LUMINOUS) if incoming.shape[1] >= 3 else float(per_channel.sum())
 
 
 def worker_name() -> str:

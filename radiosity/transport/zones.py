@@ -35,8 +35,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from radiosity.transport.zone_parts import patch_means, rss, sub_mesh, sub_specular, worker_name
-from raytrace.optics.colour import LUMINOUS
+from radiosity.transport.zone_parts import exchanged_flux, patch_means, rss, sub_mesh, sub_specular, worker_name
 
 #: the most exchange rounds before the zoned solve reports it did not converge
 MAX_ROUNDS = 60
@@ -129,9 +128,7 @@ def solve_zone(rows: ZoneRows, values: np.ndarray, direct: np.ndarray, emit_dire
         from radiosity.scene.materials import MIRROR
 
         out = out * np.where(spec.kind == MIRROR, 1.0 / np.maximum(spec.received, 1e-12), 1.0)[:, None]
-    a = rows.mesh.elem_area * visible
-    flux = float((a[:, None] * incoming).sum(axis=0)[:3] @ LUMINOUS) if incoming.shape[1] >= 3 else \
-        float((a[:, None] * incoming).sum())
+    flux = exchanged_flux(rows.mesh.elem_area * visible, incoming)
     return {"H": H, "B": B, "values": out, "flux": flux, "record": record, "seconds": time.perf_counter() - t0,
             "worker": worker_name()}
 
